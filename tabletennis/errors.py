@@ -1,0 +1,21 @@
+"""The project's one exceptions module.
+
+Every error raised on purpose derives from `TableTennisError`, and its message names the bad value and
+what was expected.
+"""
+
+
+class TableTennisError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class ConfigError(TableTennisError, ValueError):
+    """A configuration value is missing, of the wrong type, or outside its valid range."""
+
+
+class ServeError(TableTennisError, ValueError):
+    """A requested serve cannot be served (it misses the table, hits the net, cannot be solved)."""
+
+
+class DataFormatError(TableTennisError, ValueError):
+    """An input file (measured ball states, learned primitives, ...) is malformed or truncated."""
