@@ -271,7 +271,7 @@ def test_arm_only_plant_has_the_full_plants_arm_dynamics(full, arm_only):
     plant, _, handles, context = full
     control_plant, arm, control_context = arm_only
     assert not control_plant.GetFloatingBaseBodies()
-    assert plant.GetFloatingBaseBodies() == {handles.ball.index()}
+    assert plant.GetFloatingBaseBodies() == {handles.ball_body.index()}
     v_index = [j.velocity_start() for j in models.arm_joints(plant, handles.wam)]
     for q in random_configurations(4, 3):
         plant.SetPositions(context, handles.wam, q)
@@ -307,19 +307,19 @@ def test_table_net_and_floor_sit_where_scene_config_says(scene):
     plant, scene_graph, handles, diagram, root = build_scene(scene)
     context = plant.GetMyContextFromRoot(root)
     ids = models.collision_geometry_ids(plant, handles)
-    lo, hi = _box_extent_in_world(plant, scene_graph, context, handles.table, ids["table"])
+    lo, hi = _box_extent_in_world(plant, scene_graph, context, handles.table_body, ids["table"])
     tol = 1e-9
     assert abs(hi[2] - scene.table_top_z) < tol
     assert abs(hi[1] - scene.y_robot_end) < tol and abs(lo[1] - scene.y_opponent_end) < tol
     assert abs(hi[0] - 0.5 * scene.table_width) < tol and abs(lo[0] + 0.5 * scene.table_width) < tol
     assert abs(hi[2] - lo[2] - scene.table_thickness) < tol
 
-    lo, hi = _box_extent_in_world(plant, scene_graph, context, handles.net, ids["net"])
+    lo, hi = _box_extent_in_world(plant, scene_graph, context, handles.net_body, ids["net"])
     assert abs(hi[2] - scene.net_top_z) < tol and abs(lo[2] - scene.table_top_z) < tol
     assert abs(0.5 * (lo[1] + hi[1]) - scene.y_net) < tol
     assert abs(hi[0] - scene.net_half_length) < tol and abs(lo[0] + scene.net_half_length) < tol
 
-    lo, hi = _box_extent_in_world(plant, scene_graph, context, handles.floor, ids["floor"])
+    lo, hi = _box_extent_in_world(plant, scene_graph, context, handles.floor_body, ids["floor"])
     assert abs(hi[2] - scene.floor_z) < tol
     assert abs(scene.table_top_z - scene.floor_z - scene.table_height) < tol
 
@@ -349,7 +349,7 @@ def test_collision_geometries_are_named_and_have_proximity_properties(full):
 
 def test_ball_is_a_free_hollow_sphere(full):
     plant, scene_graph, handles, context = full
-    ball = handles.ball
+    ball = handles.ball_body
     assert ball.name() == "ball" and ball.is_floating_base_body()
     shape = scene_graph.model_inspector().GetShape(
         models.collision_geometry_ids(plant, handles)["ball"])
@@ -404,7 +404,7 @@ def test_ball_rests_at_the_ball_gun_by_default(full):
     plant, _, handles, context = full
     scene = handles.scene
     fresh = plant.CreateDefaultContext()
-    p = plant.EvalBodyPoseInWorld(fresh, handles.ball).translation()
+    p = plant.EvalBodyPoseInWorld(fresh, handles.ball_body).translation()
     np.testing.assert_allclose(p, [0.0, scene.y_opponent_end - 0.2, scene.table_top_z + 0.15],
                                atol=1e-12)
 
@@ -412,7 +412,7 @@ def test_ball_rests_at_the_ball_gun_by_default(full):
 def test_optional_parts_can_be_left_out():
     plant, _, handles, _, _ = build_scene(include_ball=False, include_table=False,
                                           include_floor=False)
-    assert handles.ball is None and handles.table is None and handles.floor is None
+    assert handles.ball_body is None and handles.table_body is None and handles.floor_body is None
     assert not plant.GetFloatingBaseBodies()
     assert set(models.collision_geometry_ids(plant, handles)) == {"racket_blade"}
 
