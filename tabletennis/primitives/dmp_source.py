@@ -1,0 +1,196 @@
+"""DmpSource: a LeafSystem that plays a hitting primitive, or a mixture of them, as desired joint states.
+
+A thin adapter around tabletennis.primitives.dmp: the running DMP state (phase z, y, y-dot, y-ddot, the
+start y_0, the goal g_f, g-dot_f and duration tau it is running with, the moving target's polynomial)
+lives in the Context as discrete state and is advanced by a periodic discrete update every
+`config.time_step` seconds (1 kHz by default). Discrete rather than continuous state because
+(1) the primitive is integrated by the same exact-phase RK4 step as the offline rollouts, so the
+system and `dmp.rollout` give the same numbers; (2) a goal or duration change re-plans the moving
+target, a jump in the polynomial's coefficients that is a discrete event, not an ODE; (3) the
+inverse-dynamics controller downstream samples the reference at a fixed rate like a robot's servo loop.
+
+Timing: the update that sees `start` go sets z = 1 at that time t_s; the update at t_s + k dt sets the
+state to the DMP at k dt, and the outputs hold it until the next update (sample and hold, so right
+after Simulator.AdvanceTo(t_s + k dt), before that update has run, they still show (k - 1) dt).
+
+A mixture (the MoMP, thesis Eq. 3.1) of L primitives of D joints runs as one stacked primitive of L*D
+joints on one canonical system; the outputs are the mixture-weighted averages of the L primitives'
+positions, velocities and accelerations. The weights, like every input, are latched into the state at
+each update, so no output depends directly on an input (no algebraic loops).
+
+Input ports (all optional; unconnected ones take the default in brackets):
+    goal_position      (D,)  g_f, rad [each primitive's demonstrated goal]
+    goal_velocity      (D,)  g-dot_f, rad/s [demonstrated]
+    duration           (1,)  T_f from the start, s [the (mean) demonstrated duration]
+    start              (1,)  >= 0.5 starts the movement; it then runs on (latched). Until then the source
+                             holds start_position at rest [starts at the first update]
+    start_position     (D,)  the joint positions to start from, rad [the demonstrations' mean start]
+    mixture_weights    (L,)  non-negative weights gamma_i of the L primitives, normalised here [equal]
+Goal, goal velocity and duration may change at any time, before or during the movement.
+
+Output ports:
+    desired_position      (D,)   rad
+    desired_velocity      (D,)   rad/s
+    desired_acceleration  (D,)   rad/s^2
+    desired_state         (2D,)  [position; velocity], for InverseDynamicsController's desired_state
+    phase                 (1,)   z in (0, 1]; 1 until started
+    started               (1,)   1 once started, else 0
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+
+from tabletennis.primitives.dmp import (
+    N_STATE_FIXED, DmpError, DmpPrimitive, DmpState, change_goal, dmp_step, initial_state, stack_primitives,
+    state_from_vector, state_to_vector)
+
+
+class DmpSource(LeafSystem):
+    """Plays L >= 1 primitives of D joints (see the module docstring for ports and state)."""
+
+    def __init__(self, primitives: DmpPrimitive | Sequence[DmpPrimitive], *,
+                 time_step: float | None = None):
+        super().__init__()
+        primitives = [primitives] if isinstance(primitives, DmpPrimitive) else list(primitives)
+        self._stacked = stack_primitives(primitives)           # immutable model, not state
+        self._L = len(primitives)
+        self._D = primitives[0].n_dofs
+        self._dt = float(self._stacked.config.time_step if time_step is None else time_step)
+        if not (np.isfinite(self._dt) and self._dt > 0.0):
+            raise DmpError(f"time_step must be a positive number of seconds, got {time_step!r}")
+        D, L = self._D, self._L
+        self._default_start = self._stacked.start_position.reshape(L, D).mean(axis=0)
+
+        waiting = self._waiting_state(self._default_start, self._stacked.goal_position,
+                                      self._stacked.goal_velocity, self._stacked.duration)
+        self._dmp_index = self.DeclareDiscreteState(state_to_vector(waiting))
+        # [started (0 / 1), start time (s), normalised mixture weights (L)]
+        self._mode_index = self.DeclareDiscreteState(
+            np.concatenate([[0.0, 0.0], np.full(L, 1.0 / L)]))
+        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._dt, offset_sec=0.0,
+                                                update=self._update)
+
+        self._goal_position = self.DeclareVectorInputPort("goal_position", D)
+        self._goal_velocity = self.DeclareVectorInputPort("goal_velocity", D)
+        self._duration = self.DeclareVectorInputPort("duration", 1)
+        self._start = self.DeclareVectorInputPort("start", 1)
+        self._start_position = self.DeclareVectorInputPort("start_position", D)
+        self._mixture_weights = self.DeclareVectorInputPort("mixture_weights", L)
+
+        state_only = {self.xd_ticket()}
+        self.DeclareVectorOutputPort("desired_position", D, self._calc_position,
+                                     prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("desired_velocity", D, self._calc_velocity,
+                                     prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("desired_acceleration", D, self._calc_acceleration,
+                                     prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("desired_state", 2 * D, self._calc_state,
+                                     prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("phase", 1, self._calc_phase, prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("started", 1, self._calc_started, prerequisites_of_calc=state_only)
+
+    @property
+    def primitive(self) -> DmpPrimitive:
+        """The stacked primitive (L*D joints) this system runs."""
+        return self._stacked
+
+    @property
+    def time_step(self) -> float:
+        return self._dt
+
+    def dmp_state(self, context: Context) -> DmpState:
+        """The stacked DmpState held in `context` (for tests and logging)."""
+        return state_from_vector(context.get_discrete_state(self._dmp_index).get_value(),
+                                 self._L * self._D)
+
+    # Update -------------------------------------------------------------------------------------
+
+    def _tile(self, v: np.ndarray) -> np.ndarray:
+        return np.tile(v, self._L)
+
+    def _start_state(self, start, goal_position, goal_velocity, duration) -> DmpState:
+        """z = 1 at `start` (D,), at rest, with the given goal (L*D,) and duration."""
+        rest = np.zeros(self._L * self._D)
+        return initial_state(self._stacked, start_position=self._tile(start), start_velocity=rest,
+                             start_acceleration=rest, goal_position=goal_position,
+                             goal_velocity=goal_velocity, duration=duration)
+
+    def _waiting_state(self, start, goal_position, goal_velocity, duration) -> DmpState:
+        """Holding `start` at rest: the start state with zero acceleration."""
+        state = self._start_state(start, goal_position, goal_velocity, duration)
+        return state.replace(acceleration=np.zeros_like(state.acceleration))
+
+    def _read_goal(self, context: Context, state: DmpState):
+        gp = (self._tile(self._goal_position.Eval(context)) if self._goal_position.HasValue(context)
+              else state.goal_position)
+        gv = (self._tile(self._goal_velocity.Eval(context)) if self._goal_velocity.HasValue(context)
+              else state.goal_velocity)
+        tau = float(self._duration.Eval(context)[0]) if self._duration.HasValue(context) else state.duration
+        return gp, gv, tau
+
+    def _read_weights(self, context: Context, current: np.ndarray) -> np.ndarray:
+        if not self._mixture_weights.HasValue(context):
+            return current
+        w = np.asarray(self._mixture_weights.Eval(context), dtype=float)
+        if not np.all(np.isfinite(w)) or np.any(w < 0.0) or w.sum() <= 0.0:
+            raise DmpError(f"DmpSource mixture_weights must be finite, non-negative and not all zero, "
+                           f"got {w}")
+        return w / w.sum()
+
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        state = self.dmp_state(context)
+        mode = context.get_discrete_state(self._mode_index).get_value().copy()
+        started = mode[0] > 0.5
+        mode[2:] = self._read_weights(context, mode[2:])
+        goal_position, goal_velocity, duration = self._read_goal(context, state)
+        if not started:
+            start = (np.asarray(self._start_position.Eval(context), dtype=float)
+                     if self._start_position.HasValue(context) else self._default_start)
+            go = (not self._start.HasValue(context)) or self._start.Eval(context)[0] >= 0.5
+            if go:
+                # z = 1 at this update, so the output at start time + k dt is the DMP at k dt.
+                state = self._start_state(start, goal_position, goal_velocity, duration)
+                mode[0], mode[1] = 1.0, context.get_time()
+            else:
+                state = self._waiting_state(start, goal_position, goal_velocity, duration)
+        else:
+            if (duration != state.duration or not np.array_equal(goal_position, state.goal_position)
+                    or not np.array_equal(goal_velocity, state.goal_velocity)):
+                state = change_goal(self._stacked, state, goal_position=goal_position,
+                                    goal_velocity=goal_velocity, duration=duration)
+            state = dmp_step(self._stacked, state, self._dt)
+        discrete_state.get_mutable_vector(self._dmp_index).SetFromVector(state_to_vector(state))
+        discrete_state.get_mutable_vector(self._mode_index).SetFromVector(mode)
+
+    # Outputs ------------------------------------------------------------------------------------
+
+    def _mix(self, context: Context, block: int) -> np.ndarray:
+        """Mixture average of one (L*D,) block of the stacked state: 0 position, 1 velocity, 2 accel."""
+        x = context.get_discrete_state(self._dmp_index).get_value()
+        n = self._L * self._D
+        start = N_STATE_FIXED + block * n     # see dmp.state_to_vector's layout
+        values = x[start:start + n].reshape(self._L, self._D)
+        weights = context.get_discrete_state(self._mode_index).get_value()[2:]
+        return weights @ values
+
+    def _calc_position(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._mix(context, 0))
+
+    def _calc_velocity(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._mix(context, 1))
+
+    def _calc_acceleration(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._mix(context, 2))
+
+    def _calc_state(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(np.concatenate([self._mix(context, 0), self._mix(context, 1)]))
+
+    def _calc_phase(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector([context.get_discrete_state(self._dmp_index).get_value()[0]])
+
+    def _calc_started(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector([context.get_discrete_state(self._mode_index).get_value()[0]])
