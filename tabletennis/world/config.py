@@ -1,0 +1,99 @@
+"""Typed configs of the simulated world: the impact mode switch and each mode's numerical settings."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+from tabletennis.ball.params import BallParams, ImpactConfig
+from tabletennis.config import require_nonnegative, require_positive
+from tabletennis.errors import ConfigError
+from tabletennis.frames import SceneConfig
+
+
+class ImpactMode(enum.Enum):
+    """How the ball's impacts are resolved. One switch; nothing outside world/ knows which runs."""
+
+    EVENT = "event"          # discrete plant, impacts located inside each step and applied exactly
+    COMPLIANT = "compliant"  # continuous plant, Drake's point contact resolves every impact
+
+
+@dataclass(frozen=True)
+class ContactMaterial:
+    """Drake point-contact material of one geometry (compliant mode)."""
+
+    point_stiffness: float      # N/m
+    dissipation: float          # Hunt-Crossley dissipation [s/m]
+    friction: float             # static = dynamic Coulomb coefficient
+
+    def __post_init__(self) -> None:
+        require_positive("ContactMaterial", point_stiffness=self.point_stiffness)
+        require_nonnegative("ContactMaterial", dissipation=self.dissipation,
+                            friction=self.friction)
+
+
+@dataclass(frozen=True)
+class CompliantConfig:
+    """Compliant-mode settings: continuous plant integrated by an error-controlled Runge-Kutta 3.
+
+    Defaults from drake-notes.md: stiffness 5.4e4 N/m on every geometry (2.7e4 combined, ~0.7 mm
+    penetration for this ball); Hunt-Crossley dissipation chosen so that e = 0.92 for a 2.4 m/s drop on
+    the table and e = 0.78 at 3 m/s on the racket; friction 0.1875 for the 0.73 tangential ratio.
+    Combination rules (Drake): k = k1 k2 / (k1 + k2), d = (k2 d1 + k1 d2) / (k1 + k2).
+    """
+
+    integration_scheme: str = "runge_kutta3"
+    accuracy: float = 1e-4
+    max_step: float = 1e-3      # s; larger steps let fast balls tunnel through the racket
+    ball: ContactMaterial = field(default_factory=lambda: ContactMaterial(5.4e4, 0.0, 0.1875))
+    table: ContactMaterial = field(default_factory=lambda: ContactMaterial(5.4e4, 0.1065, 0.1875))
+    racket: ContactMaterial = field(default_factory=lambda: ContactMaterial(5.4e4, 0.2795, 0.1875))
+    net: ContactMaterial = field(default_factory=lambda: ContactMaterial(5.4e4, 20.0, 0.3))
+    floor: ContactMaterial = field(default_factory=lambda: ContactMaterial(5.4e4, 0.3, 0.3))
+
+    def __post_init__(self) -> None:
+        require_positive("CompliantConfig", accuracy=self.accuracy, max_step=self.max_step)
+        if self.integration_scheme not in ("runge_kutta3", "runge_kutta5", "implicit_euler",
+                                           "radau3", "bogacki_shampine3"):
+            raise ConfigError(
+                f"CompliantConfig.integration_scheme {self.integration_scheme!r} is not an "
+                "error-controlled scheme this world supports")
+
+
+@dataclass(frozen=True)
+class EventConfig:
+    """Event-mode settings.
+
+    time_step: the discrete plant's step (1-2 ms; drake-notes.md measured 25-47x real time at 2 ms).
+    racket_impulse_on_arm: also apply the ball's impulse to the arm (M^-1 J^T P), and share the
+        impulse with the racket's effective mass along its normal (about 0.25 kg, drake-notes.md).
+    max_racket_speed: an upper bound of the racket's speed [m/s] used to skip the racket check on
+        steps where no hit is possible; the world verifies the bound every step it looks and raises if
+        the racket moves faster.
+    """
+
+    time_step: float = 0.002
+    racket_impulse_on_arm: bool = False
+    max_racket_speed: float = 20.0
+    sap: bool = True   # SAP enforces joint limits; else the lagged approximation
+
+    def __post_init__(self) -> None:
+        require_positive("EventConfig", time_step=self.time_step,
+                         max_racket_speed=self.max_racket_speed)
+        if self.time_step > 0.005:
+            raise ConfigError(f"EventConfig.time_step {self.time_step} s is too coarse for the arm; "
+                              "use at most 5 ms (1-2 ms recommended)")
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Everything that defines the simulated world."""
+
+    mode: ImpactMode = ImpactMode.EVENT
+    scene: SceneConfig = field(default_factory=SceneConfig)
+    ball: BallParams = field(default_factory=BallParams)
+    impacts: ImpactConfig = field(default_factory=ImpactConfig)
+    event: EventConfig = field(default_factory=EventConfig)
+    compliant: CompliantConfig = field(default_factory=CompliantConfig)
+    # Where the ball waits (gravity-compensated, at rest) before a serve: beside the opponent's end.
+    park_position: tuple[float, float, float] = (1.5, -3.5, 0.0)

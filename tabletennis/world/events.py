@@ -1,0 +1,228 @@
+"""Event-mode stepping: impacts located inside the discrete plant's steps and applied at that instant.
+
+The ball has no contact in the plant; the plant integrates its flight (drag from `BallAero`, half-step
+staggered, so second order). Between plant steps this engine:
+  1. skips ahead over steps in which no impact can happen: the next table / net / floor impact is
+     predicted with the reference model once per ball-state change, and the racket cannot be reached
+     sooner than (distance - blade radius - ball radius) / (|v_ball| + max_racket_speed);
+  2. on every other step, records the ball and racket states at the step's start, lets the plant take
+     the step, then re-flies the ball over the step with the reference model against the static
+     surfaces and against the racket moving between its start and end poses (`RacketMotion`); the
+     earliest impact is located to 2^-40 of the step, its law applied at that instant, the rest of the
+     step flown, and the result written into the plant (with the stagger).
+Because the racket check runs on the swept motion, not on end-of-step overlaps, no hit is missed at any
+racket speed up to `max_racket_speed`, which is checked on every step that looks.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from tabletennis.ball.flight import hermite, rk4_step
+from tabletennis.ball.impact import surface_impact
+from tabletennis.ball.model import BallModel, BallState, Impact
+from tabletennis.errors import TableTennisError
+from tabletennis.world.aero import to_plant_velocity, true_velocity
+from tabletennis.world.racket import BladeGeometry, RacketMotion
+
+_PREDICTION_HORIZON = 0.3   # s of flight predicted ahead for static impacts
+_CONTACT_MARGIN = 0.005     # m of slack in the racket reachability bound
+
+
+class RacketSpeedError(TableTennisError):
+    """The racket moved faster than EventConfig.max_racket_speed: the hit detection bound is void."""
+
+
+class EventEngine:
+    """Advances the world's simulator in event mode. Owned by `World`; not used directly."""
+
+    def __init__(self, world) -> None:
+        self._w = world
+        cfg = world.config
+        self._h = cfg.event.time_step
+        self._model: BallModel = world.ball_model
+        self._blade: BladeGeometry = world.blade
+        self._r = cfg.ball.radius
+        self._vmax = cfg.event.max_racket_speed
+        self._impulse_on_arm = cfg.event.racket_impulse_on_arm
+        self._static_until: float | None = None   # no static impact before this time
+        self._static_until_is_impact = False       # whether _static_until is an impact's time
+
+    def invalidate(self) -> None:
+        """The ball's state was changed from outside (serve, park): forget the prediction."""
+        self._static_until = None
+
+    # Stepping -------------------------------------------------------------------------------------
+    def advance_to(self, t: float) -> None:
+        h = self._h
+        sim = self._w.simulator
+        k = round(sim.get_context().get_time() / h)
+        k_target = math.ceil(t / h - 1e-9)
+        while k < k_target:
+            if self._w.ball_held:
+                sim.AdvanceTo(k_target * h)
+                k = k_target
+                break
+            n = min(self._safe_steps(k * h), k_target - k)
+            if n >= 1:
+                k += n
+                sim.AdvanceTo(k * h)
+                continue
+            self._checked_step(k)
+            k += 1
+
+    def _safe_steps(self, t: float) -> int:
+        """Steps from t guaranteed to contain no impact."""
+        h = self._h
+        state = self._w.ball_state_at_now()
+        if self._static_until is None or t >= self._static_until:
+            res = self._model.simulate(state, t + _PREDICTION_HORIZON, max_impacts=1)
+            self._static_until = res.impacts[0].t if res.impacts else t + _PREDICTION_HORIZON
+            # Without an impact in the horizon, the horizon's end is the next time to look again.
+            self._static_until_is_impact = bool(res.impacts)
+        n_static = int((self._static_until - t) / h) - 1
+        if not self._static_until_is_impact:
+            n_static += 1
+        X_WR = self._w.racket_pose_now()
+        d = float(np.linalg.norm(state.p - X_WR.translation()))
+        free = d - self._blade.radius - self._r - _CONTACT_MARGIN
+        closing = float(np.linalg.norm(state.v)) + self._vmax
+        n_racket = int(free / (closing * h)) if free > 0 else 0
+        return max(0, min(n_static, n_racket))
+
+    def _checked_step(self, k: int) -> None:
+        h = self._h
+        w = self._w
+        t0, t1 = k * h, (k + 1) * h
+        s0 = w.ball_state_at_now()
+        X0, V0 = w.racket_pose_now(), w.racket_velocity_now()
+        w.simulator.AdvanceTo(t1)
+        X1, V1 = w.racket_pose_now(), w.racket_velocity_now()
+        for V in (V0, V1):
+            if np.linalg.norm(V.translational()) > self._vmax:
+                raise RacketSpeedError(
+                    f"racket speed {np.linalg.norm(V.translational()):.2f} m/s exceeds "
+                    f"EventConfig.max_racket_speed = {self._vmax} m/s; raise the bound")
+        motion = RacketMotion(t0, t1, X0.rotation().matrix(), X0.translation(),
+                              X1.rotation().matrix(), X1.translation(),
+                              V0.translational(), V0.rotational(),
+                              V1.translational(), V1.rotational())
+        state, changed = self._resolve_step(s0, t1, motion)
+        if changed:
+            w.write_ball_state(state)
+            self.invalidate()
+
+    def _resolve_step(self, s0: BallState, t1: float, motion: RacketMotion):
+        """Flies the ball over [s0.t, t1] through every impact; returns (state at t1, any impact)."""
+        state = s0
+        changed = False
+        racket_armed = True
+        for _ in range(8):   # a handful of impacts per step at most
+            res = self._model.simulate(state, t1, max_impacts=1)
+            t_static = res.impacts[0].t if res.impacts else t1
+            hit = self._racket_contact(state, t_static, motion) if racket_armed else None
+            if hit is not None:
+                state = self._apply_racket_hit(state, hit, motion)
+                changed = True
+                racket_armed = False
+                continue
+            if res.impacts:
+                self._w.record_impact(res.impacts[0])
+                state = BallState(res.final.t, res.final.p, res.final.v, res.final.w)
+                changed = True
+                continue
+            return res.final, changed
+        raise TableTennisError(f"more than 8 impacts inside one step at t = {s0.t:.4f} s")
+
+    # Racket ---------------------------------------------------------------------------------------
+    def _racket_contact(self, state: BallState, t_end: float, motion: RacketMotion):
+        """(t_hit, p_ball, v_ball, n_W) of the first ball-blade contact in [state.t, t_end], or None."""
+        ta = state.t
+        dt = t_end - ta
+        if dt <= 0.0:
+            return None
+        p0, v0, wb = state.p, state.v, state.w
+        p1, v1 = rk4_step(p0, v0, wb, dt, self._w.config.ball)
+        g0, _ = motion.gap(ta, p0, self._blade, self._r)
+        if g0 < 0.0:
+            return None   # starts in contact: resolved already, separating
+        g1, _ = motion.gap(t_end, p1, self._blade, self._r)
+
+        def gap(t):
+            s = (t - ta) / dt
+            return motion.gap(t, hermite(p0, v0, p1, v1, dt, s), self._blade, self._r)[0]
+
+        if g1 <= 0.0:
+            lo, hi = ta, t_end
+        else:
+            frac = dt / (motion.t1 - motion.t0)
+            sweep = (float(np.linalg.norm(p1 - p0))
+                     + frac * float(np.linalg.norm(motion.p_WR1 - motion.p_WR0))
+                     + frac * motion.rotation_angle * (self._blade.radius + self._r))
+            if g0 + g1 > 1.01 * sweep:
+                return None
+            lo = hi = None
+            prev = ta
+            for j in range(1, 17):
+                t = ta + dt * j / 16.0
+                if gap(t) <= 0.0:
+                    lo, hi = prev, t
+                    break
+                prev = t
+            if lo is None:
+                return None
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            if gap(mid) > 0.0:
+                lo = mid
+            else:
+                hi = mid
+        t_hit = hi
+        ph, vh = rk4_step(p0, v0, wb, t_hit - ta, self._w.config.ball)
+        _, n = motion.gap(t_hit, ph, self._blade, self._r)
+        p_contact = ph - self._r * n
+        v_rel = vh - motion.velocity_at(t_hit, p_contact)
+        if float(v_rel @ n) >= 0.0:
+            return None   # grazing while separating
+        return t_hit, ph, vh, n
+
+    def _apply_racket_hit(self, state: BallState, hit, motion: RacketMotion) -> BallState:
+        t_hit, ph, vh, n = hit
+        w = self._w
+        cfg = w.config
+        p_contact = ph - self._r * n
+        v_surface = motion.velocity_at(t_hit, p_contact)
+        mass_ratio = 0.0
+        if self._impulse_on_arm:
+            J, Minv = w.racket_point_jacobian(p_contact)
+            m_eff = 1.0 / float(n @ J @ Minv @ J.T @ n)
+            mass_ratio = cfg.ball.mass / m_eff
+        v_after, w_after = surface_impact(vh, state.w, n, cfg.impacts.racket, cfg.impacts.law,
+                                          cfg.ball, v_surface=v_surface, mass_ratio=mass_ratio)
+        if self._impulse_on_arm:
+            P_ball = cfg.ball.mass * (v_after - vh)      # impulse on the ball; -P_ball on the racket
+            w.apply_arm_velocity_change(Minv @ J.T @ (-P_ball))
+        w.record_impact(Impact(t_hit, "racket", ph.copy(), n, vh.copy(), v_after, state.w.copy(),
+                               w_after))
+        return BallState(t_hit, ph, v_after, w_after)
+
+
+def read_ball_state(plant, context, instance, ball, half_step: float, held: bool,
+                    t: float) -> BallState:
+    """The ball's true state from its (possibly staggered) plant state."""
+    q = plant.GetPositions(context, instance)
+    v = plant.GetVelocities(context, instance)
+    w = v[0:3]
+    return BallState(t, q[4:7].copy(), true_velocity(v[3:6], w, ball, half_step, held), w.copy())
+
+
+def write_ball_state(plant, context, instance, ball, half_step: float, state: BallState) -> None:
+    q = plant.GetPositions(context, instance).copy()
+    q[4:7] = state.p
+    if np.linalg.norm(q[0:4]) < 0.5:
+        q[0:4] = [1.0, 0.0, 0.0, 0.0]
+    v = np.concatenate([state.w, to_plant_velocity(state.v, state.w, ball, half_step)])
+    plant.SetPositionsAndVelocities(context, instance, np.concatenate([q, v]))
+

@@ -1,0 +1,320 @@
+"""The simulated world: one MultibodyPlant with the WAM, racket, table, net, floor and ball.
+
+    world = World(WorldConfig(mode=ImpactMode.EVENT))
+    # players add systems to world.builder and connect them to the world's ports, then:
+    world.finalize()
+    world.schedule_launch(serve_state)      # a BallState whose t is the launch time
+    world.advance_to(3.0)
+    world.impacts                            # every impact so far (table, net, racket, floor)
+
+Ports (the same in both impact modes):
+    world.arm_actuation_input   the WAM's actuation input (7 joint torques, N m)
+    world.arm_state_output      the WAM's state [q (7), v (7)]
+    world.ball_state_output     the ball's true state [p_WBall, v_WBall, w_WBall] (9)
+    world.plant, world.scene_graph, world.handles  for players that need more (e.g. visualisation)
+
+The impact mode (`WorldConfig.mode`) is the one switch between the two physics:
+  * EVENT: discrete plant (EventConfig.time_step), no plant contact for the ball; `events.EventEngine`
+    locates each impact inside its step and applies the reference impact law at that instant.
+  * COMPLIANT: continuous plant with Drake's point contact between the ball and every surface,
+    integrated by an error-controlled Runge-Kutta scheme; a monitor records the impacts it sees.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+
+import numpy as np
+from pydrake.geometry import (AddContactMaterial, ProximityProperties, Role, RoleAssign,
+                              SceneGraph)
+from pydrake.multibody.plant import (AddMultibodyPlant, CoulombFriction, MultibodyPlant,
+                                     MultibodyPlantConfig)
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.analysis import Simulator, SimulatorConfig, ApplySimulatorConfig
+from pydrake.systems.framework import DiagramBuilder, EventStatus
+
+from tabletennis.ball.model import BallModel, BallState, Impact
+from tabletennis.errors import ConfigError, TableTennisError
+from tabletennis.world.aero import BallAero, BallStateReadout
+from tabletennis.world.config import ImpactMode, WorldConfig
+from tabletennis.world.events import EventEngine, read_ball_state, write_ball_state
+from tabletennis.world.models import add_scene, collision_geometry_ids
+from tabletennis.world.racket import BladeGeometry
+
+
+class World:
+    """The plant, its ball physics in the configured impact mode, and the serve schedule."""
+
+    def __init__(self, config: WorldConfig | None = None, *, builder: DiagramBuilder | None = None,
+                 meshcat=None, publish_period: float = 1.0 / 60.0):
+        self.config = config = config or WorldConfig()
+        self.builder = builder or DiagramBuilder()
+        self.event_mode = config.mode is ImpactMode.EVENT
+        h = config.event.time_step if self.event_mode else 0.0
+        self._half_step = 0.5 * h
+        plant_config = MultibodyPlantConfig(
+            time_step=h,
+            contact_model="point",
+            # Ignored by the continuous (compliant) plant.
+            discrete_contact_approximation="sap" if config.event.sap else "lagged",
+        )
+        self.plant: MultibodyPlant
+        self.scene_graph: SceneGraph
+        self.plant, self.scene_graph = AddMultibodyPlant(plant_config, self.builder)
+        self.plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -config.ball.gravity])
+        self.handles = add_scene(self.plant, config.scene)
+        self.plant.Finalize()
+        self._geometry = collision_geometry_ids(self.plant, self.handles)
+        self._configure_contact()
+        inspector = self.scene_graph.model_inspector()
+        blade_shape = inspector.GetShape(self._geometry["racket_blade"])
+        self.blade = BladeGeometry(radius=blade_shape.radius(), thickness=blade_shape.length())
+        self.ball_model = BallModel(config.ball, config.impacts, config.scene,
+                                    max_step=max(h, 1e-3) if h else 2e-3)
+
+        ball_instance = self.handles.ball_body.model_instance()
+        self._ball_instance = ball_instance
+        self.aero = self.builder.AddSystem(
+            BallAero(self.handles.ball_body.index(), config.ball, self._half_step))
+        self.aero.set_name("ball_aero")
+        self.readout = self.builder.AddSystem(BallStateReadout(config.ball, self._half_step))
+        self.readout.set_name("ball_state_readout")
+        ball_state = self.plant.get_state_output_port(ball_instance)
+        self.builder.Connect(ball_state, self.aero.get_input_port())
+        self.builder.Connect(self.aero.get_output_port(),
+                             self.plant.get_applied_spatial_force_input_port())
+        self.builder.Connect(ball_state, self.readout.get_input_port())
+
+        self.visualizer = None
+        if meshcat is not None:
+            from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
+            params = MeshcatVisualizerParams(role=Role.kIllustration, publish_period=publish_period)
+            self.visualizer = MeshcatVisualizer.AddToBuilder(self.builder, self.scene_graph,
+                                                             meshcat, params)
+
+        self.impacts: list[Impact] = []
+        self.launches: list[BallState] = []
+        self._pending: list[BallState] = []
+        self.diagram = None
+        self.simulator: Simulator | None = None
+        self.ball_held = True
+
+    # Ports ----------------------------------------------------------------------------------------
+    @property
+    def arm_actuation_input(self):
+        return self.plant.get_actuation_input_port(self.handles.wam)
+
+    @property
+    def arm_state_output(self):
+        return self.plant.get_state_output_port(self.handles.wam)
+
+    @property
+    def ball_state_output(self):
+        return self.readout.get_output_port()
+
+    # Building -------------------------------------------------------------------------------------
+    def _configure_contact(self) -> None:
+        g = self._geometry
+        source = self.plant.get_source_id()
+        if self.event_mode:
+            # The ball meets nothing in the plant: the event engine resolves its impacts.
+            self.scene_graph.RemoveRole(source, g["ball"], Role.kProximity)
+            return
+        c = self.config.compliant
+        for name, material in (("ball", c.ball), ("table", c.table), ("net", c.net),
+                               ("racket_blade", c.racket), ("floor", c.floor)):
+            props = ProximityProperties()
+            AddContactMaterial(dissipation=material.dissipation,
+                               point_stiffness=material.point_stiffness,
+                               friction=CoulombFriction(material.friction, material.friction),
+                               properties=props)
+            self.scene_graph.AssignRole(source, g[name], props, RoleAssign.kReplace)
+
+    def finalize(self) -> None:
+        """Builds the diagram and the simulator; the ball is parked until the first launch."""
+        if self.diagram is not None:
+            raise TableTennisError("World.finalize() was already called")
+        self.diagram = self.builder.Build()
+        self.diagram.set_name("table_tennis_world")
+        self.simulator = Simulator(self.diagram)
+        if not self.event_mode:
+            c = self.config.compliant
+            ApplySimulatorConfig(SimulatorConfig(integration_scheme=c.integration_scheme,
+                                                 max_step_size=c.max_step, accuracy=c.accuracy,
+                                                 use_error_control=True), self.simulator)
+            self._monitor = ContactMonitor(self)
+            self.simulator.set_monitor(self._monitor)
+        root = self.simulator.get_mutable_context()
+        self.plant_context = self.plant.GetMyMutableContextFromRoot(root)
+        self._aero_context = self.aero.GetMyMutableContextFromRoot(root)
+        self._readout_context = self.readout.GetMyMutableContextFromRoot(root)
+        self._engine = EventEngine(self) if self.event_mode else None
+        self.park_ball()
+        self.simulator.Initialize()
+
+    def set_arm_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
+        self._require_finalized()
+        q = np.asarray(q, dtype=float)
+        if q.shape != (7,):
+            raise ConfigError(f"arm positions must have shape (7,), got {q.shape}")
+        self.plant.SetPositions(self.plant_context, self.handles.wam, q)
+        self.plant.SetVelocities(self.plant_context, self.handles.wam,
+                                 np.zeros(7) if v is None else np.asarray(v, dtype=float))
+
+    # Ball -----------------------------------------------------------------------------------------
+    def park_ball(self) -> None:
+        """Holds the ball at rest (gravity-compensated) at the park position."""
+        self._set_held(True)
+        self.write_ball_state(BallState.make(self.time, self.config.park_position, np.zeros(3)))
+
+    def _set_held(self, held: bool) -> None:
+        self.ball_held = held
+        self.aero.set_hold(self._aero_context, held)
+        self.readout.set_hold(self._readout_context, held)
+
+    def schedule_launch(self, state: BallState) -> None:
+        """Launches the ball with `state` at time state.t (>= now)."""
+        if not all(np.all(np.isfinite(a)) for a in (state.p, state.v, state.w)):
+            raise ConfigError(f"launch state has non-finite values: {state}")
+        if self.simulator is not None and state.t < self.time - 1e-9:
+            raise ConfigError(f"launch time {state.t:.4f} s lies in the past (now {self.time:.4f} s)")
+        bisect.insort(self._pending, state, key=lambda s: s.t)
+
+    def _launch(self, state: BallState) -> None:
+        now = self.time
+        if now > state.t + 1e-12:   # event mode: the step grid is past the launch time
+            res = self.ball_model.simulate(state, now)
+            self.impacts.extend(res.impacts)
+            state = res.final
+        self._set_held(False)
+        self.write_ball_state(BallState(now, state.p, state.v, state.w))
+        self.launches.append(state)
+
+    @property
+    def time(self) -> float:
+        self._require_finalized()
+        return self.simulator.get_context().get_time()
+
+    def ball_state_at_now(self) -> BallState:
+        return read_ball_state(self.plant, self.plant_context, self._ball_instance,
+                               self.config.ball, self._half_step, self.ball_held, self.time)
+
+    def write_ball_state(self, state: BallState) -> None:
+        write_ball_state(self.plant, self.plant_context, self._ball_instance, self.config.ball,
+                         0.0 if self.ball_held else self._half_step, state)
+        if self._engine is not None:
+            self._engine.invalidate()
+
+    def record_impact(self, impact: Impact) -> None:
+        self.impacts.append(impact)
+        if impact.surface == "floor" and self.event_mode and abs(impact.v_after[2]) < 0.05:
+            # The ball has come to rest on the floor: hold it there.
+            self._set_held(True)
+
+    # Racket and arm -------------------------------------------------------------------------------
+    def racket_pose_now(self):
+        return self.handles.racket_frame.CalcPoseInWorld(self.plant_context)
+
+    def racket_velocity_now(self):
+        return self.handles.racket_frame.CalcSpatialVelocityInWorld(self.plant_context)
+
+    def racket_point_jacobian(self, p_WC: np.ndarray):
+        """Translational Jacobian (3 x 7) of the racket point at p_WC w.r.t. the arm's velocities,
+        and the inverse of the arm's mass matrix (7 x 7)."""
+        plant, ctx = self.plant, self.plant_context
+        frame = self.handles.racket_frame
+        X_WR = frame.CalcPoseInWorld(ctx)
+        p_RC = X_WR.inverse().multiply(p_WC)
+        J = plant.CalcJacobianTranslationalVelocity(ctx, JacobianWrtVariable.kV, frame, p_RC,
+                                                    plant.world_frame(), plant.world_frame())
+        idx = self._arm_velocity_indices()
+        M = plant.CalcMassMatrix(ctx)[np.ix_(idx, idx)]
+        return J[:, idx], np.linalg.inv(M)
+
+    def _arm_velocity_indices(self) -> np.ndarray:
+        if not hasattr(self, "_arm_v_idx"):
+            sel = np.zeros(self.plant.num_velocities())
+            self.plant.SetVelocitiesInArray(self.handles.wam, np.arange(1, 8, dtype=float), sel)
+            order = [int(np.flatnonzero(sel == k + 1)[0]) for k in range(7)]
+            self._arm_v_idx = np.array(order)
+        return self._arm_v_idx
+
+    def apply_arm_velocity_change(self, dv: np.ndarray) -> None:
+        v = self.plant.GetVelocities(self.plant_context, self.handles.wam)
+        self.plant.SetVelocities(self.plant_context, self.handles.wam, v + dv)
+
+    # Time -----------------------------------------------------------------------------------------
+    def advance_to(self, t: float) -> None:
+        """Simulates up to time t, launching scheduled balls on the way."""
+        self._require_finalized()
+        if not math.isfinite(t) or t < self.time - 1e-12:
+            raise ConfigError(f"advance_to({t!r}): time must be finite and not before now "
+                              f"({self.time:.4f} s)")
+        while True:
+            t_next = self._pending[0].t if self._pending else math.inf
+            if t_next > t:
+                self._advance(t)
+                return
+            self._advance(t_next)
+            self._launch(self._pending.pop(0))
+
+    def _advance(self, t: float) -> None:
+        if t <= self.time:
+            return
+        if self._engine is not None:
+            self._engine.advance_to(t)
+        else:
+            self.simulator.AdvanceTo(t)
+
+    def _require_finalized(self) -> None:
+        if self.simulator is None:
+            raise TableTennisError("call World.finalize() before simulating")
+
+
+class ContactMonitor:
+    """Compliant mode: records the impacts Drake's contact produces, as the event engine does.
+
+    Called after every integrator step. A contact starts when the ball's gap to a surface becomes
+    negative (time and position interpolated linearly between the two steps) and ends when it becomes
+    positive again; the velocities at those two moments are the impact's before and after.
+    """
+
+    def __init__(self, world: World):
+        self._w = world
+        self._open: dict[str, tuple] = {}
+        self._last: tuple[float, np.ndarray, dict] | None = None
+
+    def _gaps(self, state: BallState) -> dict[str, tuple[float, np.ndarray]]:
+        w = self._w
+        out = {s: w.ball_model.gap(s, state.p) for s in ("table", "net", "floor")}
+        X = w.racket_pose_now()
+        from tabletennis.world.racket import blade_gap
+        g, n_R = blade_gap(X.inverse().multiply(state.p), w.blade, w.config.ball.radius)
+        out["racket"] = (g, X.rotation().multiply(n_R))
+        return out
+
+    def __call__(self, root_context):
+        w = self._w
+        if w.ball_held:
+            self._last = None
+            self._open.clear()
+            return EventStatus.Succeeded()
+        state = w.ball_state_at_now()
+        gaps = self._gaps(state)
+        if self._last is not None:
+            t_prev, v_prev, p_prev, gaps_prev = self._last
+            for name, (g, n) in gaps.items():
+                g_prev = gaps_prev[name][0]
+                if name not in self._open and g < 0.0 <= g_prev:
+                    s = g_prev / (g_prev - g)
+                    t_c = t_prev + s * (state.t - t_prev)
+                    p_c = p_prev + s * (state.p - p_prev)
+                    v_c = v_prev + s * (state.v - v_prev)
+                    self._open[name] = (t_c, p_c, n, v_c, state.w.copy())
+                elif name in self._open and g >= 0.0:
+                    t_c, p_c, n_c, v_c, w_c = self._open.pop(name)
+                    w.impacts.append(Impact(t_c, name, p_c, n_c, v_c, state.v.copy(), w_c,
+                                            state.w.copy()))
+        self._last = (state.t, state.v.copy(), state.p.copy(), gaps)
+        return EventStatus.Succeeded()
