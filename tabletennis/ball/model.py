@@ -56,6 +56,7 @@ class Impact:
     v_after: np.ndarray
     w_before: np.ndarray
     w_after: np.ndarray
+    v_surface: np.ndarray | None = None   # velocity of the surface's contact point (racket)
 
 
 @dataclass(frozen=True)

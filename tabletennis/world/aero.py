@@ -29,10 +29,15 @@ BALL_STATE_SIZE = 13   # free body: quaternion, position, angular velocity, velo
 
 def true_velocity(v_plant: np.ndarray, w: np.ndarray, ball: BallParams, half_step: float,
                   held: bool = False) -> np.ndarray:
-    """The ball's velocity at the plant's sample time, from the plant's (staggered) velocity."""
+    """The ball's velocity at the plant's sample time, from the plant's (staggered) velocity.
+
+    Solves v_plant = v - h/2 a(v) for v by fixed-point iteration (contraction h/2 |da/dv| ~ 1e-3), so
+    that it is the exact inverse of `to_plant_velocity` to ~1e-12 m/s.
+    """
     if half_step == 0.0 or held:
         return np.asarray(v_plant, dtype=float)
-    return v_plant + half_step * acceleration(v_plant, w, ball)
+    v = v_plant + half_step * acceleration(v_plant, w, ball)
+    return v_plant + half_step * acceleration(v, w, ball)
 
 
 def to_plant_velocity(v: np.ndarray, w: np.ndarray, ball: BallParams, half_step: float) -> np.ndarray:

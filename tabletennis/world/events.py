@@ -205,7 +205,7 @@ class EventEngine:
             P_ball = cfg.ball.mass * (v_after - vh)      # impulse on the ball; -P_ball on the racket
             w.apply_arm_velocity_change(Minv @ J.T @ (-P_ball))
         w.record_impact(Impact(t_hit, "racket", ph.copy(), n, vh.copy(), v_after, state.w.copy(),
-                               w_after))
+                               w_after, v_surface=v_surface))
         return BallState(t_hit, ph, v_after, w_after)
 
 

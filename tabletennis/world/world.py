@@ -40,7 +40,7 @@ from tabletennis.world.aero import BallAero, BallStateReadout
 from tabletennis.world.config import ImpactMode, WorldConfig
 from tabletennis.world.events import EventEngine, read_ball_state, write_ball_state
 from tabletennis.world.models import add_scene, collision_geometry_ids
-from tabletennis.world.racket import BladeGeometry
+from tabletennis.world.racket import BladeGeometry, blade_gap
 
 
 class World:
@@ -289,7 +289,6 @@ class ContactMonitor:
         w = self._w
         out = {s: w.ball_model.gap(s, state.p) for s in ("table", "net", "floor")}
         X = w.racket_pose_now()
-        from tabletennis.world.racket import blade_gap
         g, n_R = blade_gap(X.inverse().multiply(state.p), w.blade, w.config.ball.radius)
         out["racket"] = (g, X.rotation().multiply(n_R))
         return out
@@ -311,10 +310,12 @@ class ContactMonitor:
                     t_c = t_prev + s * (state.t - t_prev)
                     p_c = p_prev + s * (state.p - p_prev)
                     v_c = v_prev + s * (state.v - v_prev)
-                    self._open[name] = (t_c, p_c, n, v_c, state.w.copy())
+                    v_s = (w.racket_velocity_now().translational() if name == "racket"
+                           else np.zeros(3))
+                    self._open[name] = (t_c, p_c, n, v_c, state.w.copy(), v_s)
                 elif name in self._open and g >= 0.0:
-                    t_c, p_c, n_c, v_c, w_c = self._open.pop(name)
+                    t_c, p_c, n_c, v_c, w_c, v_s = self._open.pop(name)
                     w.impacts.append(Impact(t_c, name, p_c, n_c, v_c, state.v.copy(), w_c,
-                                            state.w.copy()))
+                                            state.w.copy(), v_surface=v_s))
         self._last = (state.t, state.v.copy(), state.p.copy(), gaps)
         return EventStatus.Succeeded()
