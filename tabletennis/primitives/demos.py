@@ -118,5 +118,5 @@ def striking_demonstration(*, seed: int = 0, duration: float = 0.5, rate_hz: flo
 
 
 def demonstration_library(n: int, *, seed: int = 0, **kwargs) -> list[Demonstration]:
-    """`n` demonstrations with seeds seed, seed + 1, ... (keyword arguments as striking_demonstration)."""
+    """`n` demonstrations with seeds seed, seed + 1, ... (other arguments as striking_demonstration)."""
     return [striking_demonstration(seed=seed + i, **kwargs) for i in range(n)]

@@ -140,10 +140,11 @@ class DmpConfig:
             raise ConfigError(f"DmpConfig.regression must be a Regression, got {self.regression!r}")
         if not isinstance(self.amplitude_scaling, AmplitudeScaling):
             raise ConfigError(
-                f"DmpConfig.amplitude_scaling must be an AmplitudeScaling, got {self.amplitude_scaling!r}")
+                f"DmpConfig.amplitude_scaling must be an AmplitudeScaling, "
+                f"got {self.amplitude_scaling!r}")
 
 
-# Input checks ------------------------------------------------------------------------------------------
+# Input checks -------------------------------------------------------------------------------------
 
 def _as_vector(name: str, value, n: int | None = None) -> np.ndarray:
     """`value` as a finite float vector (n,) (a copy); raises DmpError naming `name` otherwise."""
@@ -166,10 +167,10 @@ def _as_duration(name: str, value) -> float:
     return v
 
 
-# Canonical system and basis functions ------------------------------------------------------------------
+# Canonical system and basis functions -------------------------------------------------------------
 
 def canonical_step(z: float, dt: float, tau: float, alpha_z: float) -> float:
-    """The phase after `dt` seconds: the exact flow of Eq. 3.5, tau dz/dt = -alpha_z z, at constant tau."""
+    """The phase after `dt` s: the exact flow of Eq. 3.5, tau dz/dt = -alpha_z z, at constant tau."""
     return z * math.exp(-alpha_z * dt / tau)
 
 
@@ -211,7 +212,7 @@ def forcing_term(z: np.ndarray, weights: np.ndarray, centers: np.ndarray,
     return (psi @ weights.T) * (np.asarray(z)[:, None] / psi.sum(axis=1, keepdims=True))
 
 
-# Moving targets -----------------------------------------------------------------------------------------
+# Moving targets -----------------------------------------------------------------------------------
 
 def quintic_coefficients(p0: np.ndarray, v0: np.ndarray, a0: np.ndarray, p1: np.ndarray,
                          v1: np.ndarray, a1: np.ndarray, duration: float) -> np.ndarray:
@@ -234,7 +235,8 @@ def quintic_coefficients(p0: np.ndarray, v0: np.ndarray, a0: np.ndarray, p1: np.
 
 def evaluate_target(coefficients: np.ndarray, u: np.ndarray,
                     duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Position, velocity, acceleration (each (K, D)) of a target polynomial (6, D) at local times u (K,).
+    """Position, velocity, acceleration (each (K, D)) of a target polynomial (6, D) at local times
+    u (K,).
 
     Outside [0, duration] the velocity and acceleration are held at their boundary values (Eq. 3.8's
     rule): before 0 the target rests at g(0); after `duration` it moves on as the line
@@ -256,7 +258,7 @@ def evaluate_target(coefficients: np.ndarray, u: np.ndarray,
     return g + gd * beyond[:, None], gd, gdd
 
 
-# The learned primitive ---------------------------------------------------------------------------------
+# The learned primitive ----------------------------------------------------------------------------
 
 @dataclass(frozen=True, eq=False)
 class DmpPrimitive:
@@ -342,7 +344,7 @@ def stack_primitives(primitives: Sequence[DmpPrimitive]) -> DmpPrimitive:
         goal_velocity=cat("goal_velocity"), duration=float(np.mean([p.duration for p in primitives])))
 
 
-# Transformed systems -----------------------------------------------------------------------------------
+# Transformed systems ------------------------------------------------------------------------------
 
 def amplitude_scaling(primitive: DmpPrimitive, goal_position: np.ndarray,
                       start_position: np.ndarray) -> np.ndarray:
@@ -395,7 +397,7 @@ def transformed_acceleration(formulation: Formulation, z: float, y: np.ndarray, 
     return rhs / (tau * tau)
 
 
-# Execution state and its pure update functions -------------------------------------------------------
+# Execution state and its pure update functions ----------------------------------------------------
 
 @dataclass(frozen=True, eq=False)
 class DmpState:
@@ -526,7 +528,8 @@ def change_goal(primitive: DmpPrimitive, state: DmpState, *, goal_position=None,
             b = quintic_coefficients(g[0], gd[0], gdd[0], gf, gdf, np.zeros(D), remaining)
             start, end = t_new, tau
         else:
-            b = quintic_coefficients(g[0], gd[0], gdd[0], gf + gdf * (t_new - tau), gdf, np.zeros(D), 0.0)
+            b = quintic_coefficients(g[0], gd[0], gdd[0], gf + gdf * (t_new - tau), gdf, np.zeros(D),
+                                     0.0)
             start, end = t_new, t_new
     else:
         b, start, end = target_coefficients(primitive.formulation, gf, gdf, tau), 0.0, tau
@@ -653,7 +656,7 @@ def rollout(primitive: DmpPrimitive, state: DmpState | None = None, *, t_end: fl
                    acceleration=Ydd)
 
 
-# Imitation learning (Algorithm 4) -----------------------------------------------------------------------
+# Imitation learning (Algorithm 4) -----------------------------------------------------------------
 
 def _demo_arrays(t, q, qd, qdd, min_samples: int):
     t = np.asarray(t, dtype=float)
@@ -661,7 +664,8 @@ def _demo_arrays(t, q, qd, qdd, min_samples: int):
     if t.ndim != 1:
         raise DmpError(f"demonstration times must have shape (K,), got {t.shape}")
     if q.ndim != 2 or q.shape[0] != t.shape[0]:
-        raise DmpError(f"demonstration positions must have shape (K, D) = ({t.shape[0]}, D), got {q.shape}")
+        raise DmpError(f"demonstration positions must have shape (K, D) = ({t.shape[0]}, D), "
+                       f"got {q.shape}")
     if t.shape[0] < min_samples:
         raise DmpError(f"demonstration has {t.shape[0]} samples; at least {min_samples} are needed "
                        f"(2 per basis function)")
@@ -677,7 +681,8 @@ def _demo_arrays(t, q, qd, qdd, min_samples: int):
     qdd = np.gradient(qd, t, axis=0, edge_order=2) if qdd is None else np.asarray(qdd, dtype=float)
     for name, a in (("velocities", qd), ("accelerations", qdd)):
         if a.shape != q.shape:
-            raise DmpError(f"demonstration {name} must have shape {q.shape} like the positions, got {a.shape}")
+            raise DmpError(f"demonstration {name} must have shape {q.shape} like the positions, "
+                           f"got {a.shape}")
         if not np.all(np.isfinite(a)):
             raise DmpError(f"demonstration {name} must be finite")
     return t - t[0], q, qd, qdd
@@ -688,8 +693,8 @@ def reference_forcing(formulation: Formulation, config: DmpConfig, t: np.ndarray
     """The phases z_t (K,) and the forcing f_t^ref (K, D) that make the transformed system reproduce a
     demonstration sampled at t (K,) from 0 to T_f, with positions / velocities / accelerations (K, D).
 
-    MUELLING: f_ref = tau^2 q'' - alpha_y (beta_y (g - q) + tau g' - tau q') - tau^2 g''  (Eq. 3.9), g the
-    quintic from the demonstration's first to its last sample (eta = 1 on the demonstration).
+    MUELLING: f_ref = tau^2 q'' - alpha_y (beta_y (g - q) + tau g' - tau q') - tau^2 g'' (Eq. 3.9),
+    g the quintic from the demonstration's first to its last sample (eta = 1 on the demonstration).
     KOBER / IJSPEERT: Eq. 3.6 solved for f, divided by the demonstration's eta = g_f - y_0.
     """
     tau = float(t[-1])
@@ -757,7 +762,7 @@ def learn_primitive(t, q, qd=None, qdd=None, *, formulation: Formulation = Formu
                         goal_velocity=qd[-1], duration=float(t[-1]))
 
 
-# A thin stateful wrapper ----------------------------------------------------------------------------------
+# A thin stateful wrapper --------------------------------------------------------------------------
 
 class Dmp:
     """A primitive and its running state, for scripts and tests (the DmpSource keeps the state in its

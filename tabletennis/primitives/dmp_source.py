@@ -45,8 +45,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
 from tabletennis.primitives.dmp import (
-    N_STATE_FIXED, DmpError, DmpPrimitive, DmpState, change_goal, dmp_step, initial_state, stack_primitives,
-    state_from_vector, state_to_vector)
+    N_STATE_FIXED, DmpError, DmpPrimitive, DmpState, change_goal, dmp_step, initial_state,
+    stack_primitives, state_from_vector, state_to_vector)
 
 
 class DmpSource(LeafSystem):
@@ -129,7 +129,8 @@ class DmpSource(LeafSystem):
               else state.goal_position)
         gv = (self._tile(self._goal_velocity.Eval(context)) if self._goal_velocity.HasValue(context)
               else state.goal_velocity)
-        tau = float(self._duration.Eval(context)[0]) if self._duration.HasValue(context) else state.duration
+        tau = (float(self._duration.Eval(context)[0]) if self._duration.HasValue(context)
+               else state.duration)
         return gp, gv, tau
 
     def _read_weights(self, context: Context, current: np.ndarray) -> np.ndarray:

@@ -68,11 +68,13 @@ def save_library(path: str | Path, entries: Sequence[LibraryEntry | DmpPrimitive
         "count": np.array(len(entries), dtype=np.int64)}
     for i, e in enumerate(entries):
         if not isinstance(e.primitive, DmpPrimitive):
-            raise DataFormatError(f"{path}: entry {i} is a {type(e.primitive).__name__}, not a DmpPrimitive")
+            raise DataFormatError(
+                f"{path}: entry {i} is a {type(e.primitive).__name__}, not a DmpPrimitive")
         p = e.primitive
         s = np.asarray(e.augmented_state, dtype=float)
         if s.ndim != 1 or not np.all(np.isfinite(s)):
-            raise DataFormatError(f"{path}: entry {i}'s augmented_state must be a finite vector, got {s}")
+            raise DataFormatError(
+                f"{path}: entry {i}'s augmented_state must be a finite vector, got {s}")
         pre = f"p{i}."
         arrays[pre + "name"] = np.array(str(e.name))
         arrays[pre + "formulation"] = np.array(p.formulation.value)

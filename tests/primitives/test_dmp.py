@@ -32,7 +32,7 @@ def learn(demo, formulation, **config):
                            formulation=formulation, config=DmpConfig(**config))
 
 
-# Canonical system and basis ------------------------------------------------------------------------------
+# Canonical system and basis -----------------------------------------------------------------------
 
 def test_canonical_step_composes_to_the_closed_form_and_follows_a_changed_tau():
     z, tau, alpha = 1.0, 0.5, 3.0
@@ -62,7 +62,7 @@ def test_forcing_term_is_a_normalised_basis_average_times_z():
     np.testing.assert_allclose(forcing_term(z, weights, c, w), np.outer(z, [2.0, -1.0]), rtol=1e-12)
 
 
-# Moving target -----------------------------------------------------------------------------------------
+# Moving target ------------------------------------------------------------------------------------
 
 def test_quintic_meets_its_six_boundary_conditions():
     rng = np.random.default_rng(0)
@@ -97,7 +97,7 @@ def test_target_derivatives_match_finite_differences():
     np.testing.assert_allclose((gd_p - gd_m) / (2 * h), gdd, rtol=1e-5, atol=1e-5)
 
 
-# Transformed systems -------------------------------------------------------------------------------------
+# Transformed systems ------------------------------------------------------------------------------
 
 def test_without_forcing_the_thesis_form_tracks_its_polynomial_exactly(demo):
     p = learn(demo, Formulation.MUELLING)
@@ -136,7 +136,7 @@ def test_kober_and_ijspeert_eta_is_the_amplitude(demo):
                                    p.amplitude + 0.1)
 
 
-# Integration ---------------------------------------------------------------------------------------------
+# Integration --------------------------------------------------------------------------------------
 
 def test_rollout_equals_repeated_steps(primitive):
     s = initial_state(primitive, goal_position=primitive.goal_position + 0.1)
@@ -173,7 +173,7 @@ def test_state_vector_round_trip(primitive):
         state_from_vector(x[:-1], 7)
 
 
-# Changes during the movement --------------------------------------------------------------------------
+# Changes during the movement ----------------------------------------------------------------------
 
 def advance(p, s, t, dt=0.001):
     for _ in range(int(round(t / dt))):
@@ -228,7 +228,7 @@ def test_goal_change_after_the_hit_continues_on_the_new_line(primitive):
     assert np.abs(s.position - line).max() < 5e-3
 
 
-# Imitation learning ------------------------------------------------------------------------------------
+# Imitation learning -------------------------------------------------------------------------------
 
 def test_least_squares_fits_closer_than_lwr(demo):
     errs = {}
@@ -287,7 +287,7 @@ def test_stateful_wrapper_follows_the_pure_functions(primitive):
     assert dmp.time == pytest.approx(virtual_time(primitive, s))
 
 
-# Bad input -----------------------------------------------------------------------------------------------
+# Bad input ----------------------------------------------------------------------------------------
 
 def test_bad_demonstrations_are_named(demo):
     t, q = demo.t, demo.position
