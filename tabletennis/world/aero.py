@@ -14,6 +14,8 @@ staggered. The world writes states into the plant with `to_plant_velocity`, the 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
@@ -79,22 +81,40 @@ class BallAero(LeafSystem):
         context.get_mutable_numeric_parameter(self._hold_index).SetAtIndex(0, 1.0 if held else 0.0)
 
     def _calc_forces(self, context, output) -> None:
+        # Plain floats: this runs at every plant step / integrator stage, and numpy's per-call
+        # overhead on 3-vectors would dominate it.
         x = self._state_port.Eval(context)
         held = context.get_numeric_parameter(self._hold_index).GetAtIndex(0) > 0.5
-        m = self._ball.mass
+        ball = self._ball
+        m = ball.mass
         if held:
-            f = np.array([0.0, 0.0, m * self._ball.gravity])
+            f = (0.0, 0.0, m * ball.gravity)
         else:
-            w = x[7:10]
-            v = true_velocity(x[10:13], w, self._ball, self._half_step)
-            a = acceleration(v, w, self._ball)
-            a[2] += self._ball.gravity   # the plant applies gravity itself
-            f = m * a
+            wx, wy, wz, vx, vy, vz = x[7], x[8], x[9], x[10], x[11], x[12]
+            C, K, g = ball.drag_C, ball.magnus_K, ball.gravity
+            for _ in range(2 if self._half_step else 0):   # the stagger (see true_velocity)
+                ax, ay, az = _aero_acceleration(vx, vy, vz, wx, wy, wz, C, K)
+                vx = x[10] + self._half_step * ax
+                vy = x[11] + self._half_step * ay
+                vz = x[12] + self._half_step * (az - g)
+            ax, ay, az = _aero_acceleration(vx, vy, vz, wx, wy, wz, C, K)
+            f = (m * ax, m * ay, m * az)
         force = ExternallyAppliedSpatialForce()
         force.body_index = self._body_index
         force.p_BoBq_B = np.zeros(3)
-        force.F_Bq_W = SpatialForce(tau=np.zeros(3), f=f)
+        force.F_Bq_W = SpatialForce(tau=np.zeros(3), f=np.array(f))
         output.set_value([force])
+
+
+def _aero_acceleration(vx, vy, vz, wx, wy, wz, C, K):
+    """Drag + Magnus acceleration (no gravity), the same as flight.acceleration, on floats."""
+    speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+    ax, ay, az = -C * speed * vx, -C * speed * vy, -C * speed * vz
+    if K:
+        ax += K * (wy * vz - wz * vy)
+        ay += K * (wz * vx - wx * vz)
+        az += K * (wx * vy - wy * vx)
+    return ax, ay, az
 
 
 class BallStateReadout(LeafSystem):

@@ -26,8 +26,8 @@ import bisect
 import math
 
 import numpy as np
-from pydrake.geometry import (AddContactMaterial, ProximityProperties, Role, RoleAssign,
-                              SceneGraph)
+from pydrake.geometry import (AddContactMaterial, CollisionFilterDeclaration, GeometrySet,
+                              ProximityProperties, Role, RoleAssign, SceneGraph)
 from pydrake.multibody.plant import (AddMultibodyPlant, CoulombFriction, MultibodyPlant,
                                      MultibodyPlantConfig)
 from pydrake.multibody.tree import JacobianWrtVariable
@@ -130,6 +130,15 @@ class World:
                                friction=CoulombFriction(material.friction, material.friction),
                                properties=props)
             self.scene_graph.AssignRole(source, g[name], props, RoleAssign.kReplace)
+        # The ball meets the racket's blade, never the arm's links: the same in both modes (the event
+        # engine knows only the blade), and no stiff default contact for the integrator.
+        arm_geometries = []
+        for body_index in self.plant.GetBodyIndices(self.handles.wam):
+            arm_geometries += self.plant.GetCollisionGeometriesForBody(
+                self.plant.get_body(body_index))
+        self.scene_graph.collision_filter_manager().Apply(
+            CollisionFilterDeclaration().ExcludeBetween(GeometrySet(g["ball"]),
+                                                        GeometrySet(arm_geometries)))
 
     def finalize(self) -> None:
         """Builds the diagram and the simulator; the ball is parked until the first launch."""
