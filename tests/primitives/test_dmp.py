@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from tabletennis.config import from_dict
+from tabletennis.config import from_dict, load_yaml
 from tabletennis.errors import ConfigError, TableTennisError
 from tabletennis.primitives.demos import striking_demonstration
 from tabletennis.primitives.dmp import (
@@ -320,6 +320,17 @@ def test_bad_run_inputs_are_named(primitive):
     with pytest.raises(DmpError, match="dt must be"):
         dmp_step(primitive, initial_state(primitive), 0.0)
     assert issubclass(DmpError, TableTennisError)
+
+
+def test_config_loads_from_yaml(tmp_path):
+    path = tmp_path / "dmp.yaml"
+    path.write_text("alpha_z: 4.0\nn_basis: 35\nbasis_overlap: 0.4\ntime_step: 0.002\n")
+    cfg = load_yaml(DmpConfig, path)
+    assert (cfg.alpha_z, cfg.n_basis, cfg.basis_overlap, cfg.time_step) == (4.0, 35, 0.4, 0.002)
+    assert cfg.alpha_y == DmpConfig().alpha_y
+    path.write_text("n_basis: 35\nwidth: 3\n")
+    with pytest.raises(ConfigError, match="unknown field.*width"):
+        load_yaml(DmpConfig, path)
 
 
 def test_config_from_dict_and_bad_values():
