@@ -46,11 +46,16 @@ re-plan the polynomial from the target's current position, velocity and accelera
 e = y - g, which obeys tau^2 e'' = -alpha_y (beta_y e + tau e') + eta f(z) whatever g is, is not kicked.
 (Recomputing the polynomial from (y_0, y-dot_0, y-ddot_0) instead would make g jump.) KOBER's and
 IJSPEERT's targets are functions of the current goal parameters, as they are written, so their targets
-jump when the goal changes.
+jump when the goal changes. The same equation for e explains MUELLING's accuracy: with the goal set
+before the start, e(t) is eta times the demonstration's e, so the error at T_f is eta times the
+reproduction error there, whatever g_f and g-dot_f are. KOBER's e starts at y_0 - g_f + tau g-dot_f and
+its gated spring has T_f to pull that back; a late change leaves it little time.
 
 Integration: dmp_step advances the phase by the exact flow of Eq. 3.5 over the step (tau is constant
 within a step) and (y, y-dot) by classic fourth-order Runge-Kutta, with the target and the forcing term
-evaluated at the exact phases of the stage times.
+evaluated at the exact phases of the stage times. The transformed systems are linear in (y, y-dot), so
+each RK4 step is an affine map; `rollout` builds the maps of all its steps at once and only the 2 x 2
+recursion runs step by step (the same numbers as repeated dmp_step).
 
 Array shapes: D joints, N basis functions, K samples in time. Positions in rad, velocities rad/s,
 accelerations rad/s^2, times s.
