@@ -247,9 +247,9 @@ def screen_state(state: MeasuredState, model: BallModel, *, start_margin: float 
     table = [i for i in res.impacts if i.surface == "table"]
     on_robot = [i for i in table if scene.on_robot_half(i.p)]
     if not on_robot:
-        bounces = ", ".join(f"y={i.p[1]:.3f}" for i in table) or "none"
+        bounces = ", ".join(f"y={i.p[1]:.3f} m" for i in table) or "none"
         return Rejected(state.id, f"never bounces on the robot's half before its end plane "
-                                  f"(table bounces at {bounces} m): {where}")
+                                  f"(table bounces: {bounces}): {where}")
     b = on_robot[0]
     return ReplayedState(id=state.id, launch=s, p_WBounce=b.p.copy(), t_bounce=b.t,
                          p_WCross=end.p.copy(), v_WCross=end.v.copy(), t_cross=end.t,
