@@ -10,6 +10,8 @@ Spin w is constant in flight (no air torque is modelled). Two integrators:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from tabletennis.ball.params import BallParams
@@ -18,7 +20,10 @@ from tabletennis.ball.params import BallParams
 def acceleration(v: np.ndarray, w: np.ndarray, ball: BallParams) -> np.ndarray:
     """Acceleration of the ball [m/s^2]; v, w of shape (3,) or (N, 3)."""
     v = np.asarray(v, dtype=float)
-    speed = np.linalg.norm(v, axis=-1, keepdims=True)
+    if v.ndim == 1:   # the common single-ball case, without linalg.norm's overhead
+        speed = math.sqrt(float(v @ v))
+    else:
+        speed = np.sqrt(np.einsum("...i,...i->...", v, v))[..., None]
     a = -ball.drag_C * speed * v
     a[..., 2] -= ball.gravity
     k = ball.magnus_K

@@ -17,13 +17,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from tabletennis.ball.flight import acceleration
+from tabletennis.ball.flight import acceleration, rk4_step
 from tabletennis.ball.params import BallParams
 
 BALL_STATE_SIZE = 13   # free body: quaternion, position, angular velocity, velocity
@@ -50,60 +46,91 @@ def to_plant_velocity(v: np.ndarray, w: np.ndarray, ball: BallParams, half_step:
 
 
 class BallAero(LeafSystem):
-    """Drag -m C |v| v and Magnus m K_M (w x v) on the ball, as an externally applied force.
+    """Drag -m C |v| v and Magnus m K_M (w x v) on the ball, as a generalized force.
+
+    The ball's generalized velocities are [w_WB, v_WB] (world frame), so its generalized forces are
+    [torque, force] in the world frame.
+
+    Two ways to evaluate it:
+      * direct (sampled = False; compliant mode): the force follows the ball's state at every
+        integrator stage.
+      * sampled (sampled = True; event mode): the force is a discrete state that the event engine
+        sets with `refresh(context, steps)` for the next `steps` plant steps and that is held over
+        them, so the Python code runs once per few steps instead of at every step (it cost about 25
+        us of a 75 us step). A (staggered) plant step at t_k applies the force of time t_k, so the
+        time-centred value for steps t, t + h, ..., t + (steps - 1) h is the force at their mean time
+        t + (steps - 1) h / 2, reached by flying the ball there with the reference model: the flight
+        stays second order. The engine refreshes after every write of the ball's state.
 
     Input ports:
         ball_plant_state: the ball's 13-vector plant state.
     Output ports:
-        spatial_forces: list[ExternallyAppliedSpatialForce] for the plant's applied-force input.
+        generalized_force: the plant's generalized forces (num_velocities), zero except the ball's.
     Parameters (numeric, in the Context):
         hold (1): 1 parks the ball: the force cancels gravity and drag is off (the world also zeroes
             the ball's velocity). 0 in play.
+    State (sampled only): the held force on the ball [N] (3).
     """
 
-    def __init__(self, ball_body_index: BodyIndex, ball: BallParams, half_step: float = 0.0):
+    def __init__(self, num_velocities: int, ball_force_index: int, ball: BallParams,
+                 half_step: float = 0.0, sampled: bool = False):
         super().__init__()
-        self._body_index = ball_body_index
+        self._f0 = int(ball_force_index)   # index of the ball's force x in the generalized forces
         self._ball = ball
         self._half_step = float(half_step)
+        self._sampled = sampled
         self._state_port = self.DeclareVectorInputPort("ball_plant_state", BALL_STATE_SIZE)
         self._hold_index = self.DeclareNumericParameter(BasicVector([1.0]))
-        self.DeclareAbstractOutputPort(
-            "spatial_forces",
-            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-            self._calc_forces)
-
-    @property
-    def hold_parameter_index(self) -> int:
-        return self._hold_index
+        if sampled:
+            self._force_state = self.DeclareDiscreteState(3)
+            self.DeclareVectorOutputPort("generalized_force", num_velocities, self._output_held,
+                                         prerequisites_of_calc={self.xd_ticket()})
+        else:
+            self.DeclareVectorOutputPort("generalized_force", num_velocities, self._output_direct)
 
     def set_hold(self, context, held: bool) -> None:
         context.get_mutable_numeric_parameter(self._hold_index).SetAtIndex(0, 1.0 if held else 0.0)
 
-    def _calc_forces(self, context, output) -> None:
-        # Plain floats: this runs at every plant step / integrator stage, and numpy's per-call
-        # overhead on 3-vectors would dominate it.
+    # The force ------------------------------------------------------------------------------------
+    def _force(self, context, lead: float = 0.0) -> tuple[float, float, float]:
+        """Force on the ball, `lead` seconds after the context's time (flown there if lead > 0)."""
         x = self._state_port.Eval(context)
         held = context.get_numeric_parameter(self._hold_index).GetAtIndex(0) > 0.5
         ball = self._ball
         m = ball.mass
         if held:
-            f = (0.0, 0.0, m * ball.gravity)
-        else:
-            wx, wy, wz, vx, vy, vz = x[7], x[8], x[9], x[10], x[11], x[12]
-            C, K, g = ball.drag_C, ball.magnus_K, ball.gravity
-            for _ in range(2 if self._half_step else 0):   # the stagger (see true_velocity)
-                ax, ay, az = _aero_acceleration(vx, vy, vz, wx, wy, wz, C, K)
-                vx = x[10] + self._half_step * ax
-                vy = x[11] + self._half_step * ay
-                vz = x[12] + self._half_step * (az - g)
+            return (0.0, 0.0, m * ball.gravity)
+        wx, wy, wz, vx, vy, vz = x[7], x[8], x[9], x[10], x[11], x[12]
+        C, K, g = ball.drag_C, ball.magnus_K, ball.gravity
+        for _ in range(2 if self._half_step else 0):   # the stagger (see true_velocity)
             ax, ay, az = _aero_acceleration(vx, vy, vz, wx, wy, wz, C, K)
-            f = (m * ax, m * ay, m * az)
-        force = ExternallyAppliedSpatialForce()
-        force.body_index = self._body_index
-        force.p_BoBq_B = np.zeros(3)
-        force.F_Bq_W = SpatialForce(tau=np.zeros(3), f=np.array(f))
-        output.set_value([force])
+            vx = x[10] + self._half_step * ax
+            vy = x[11] + self._half_step * ay
+            vz = x[12] + self._half_step * (az - g)
+        if lead > 0.0:
+            _, v = rk4_step(np.zeros(3), np.array([vx, vy, vz]), x[7:10], lead, ball)
+            vx, vy, vz = v
+        ax, ay, az = _aero_acceleration(vx, vy, vz, wx, wy, wz, C, K)
+        return (m * ax, m * ay, m * az)
+
+    def _write(self, output, f) -> None:
+        out = output.get_mutable_value()
+        out[:] = 0.0
+        out[self._f0:self._f0 + 3] = f
+
+    def _output_direct(self, context, output) -> None:
+        self._write(output, self._force(context))
+
+    def _output_held(self, context, output) -> None:
+        self._write(output, context.get_discrete_state(self._force_state).value())
+
+    def refresh(self, context, steps: int) -> None:
+        """Sets the held force for the next `steps` plant steps from the ball's state now."""
+        if not self._sampled:
+            return
+        lead = (steps - 1) * self._half_step   # (steps - 1) h / 2
+        f = self._force(context, lead=lead)
+        context.get_mutable_discrete_state(self._force_state).SetFromVector(f)
 
 
 def _aero_acceleration(vx, vy, vz, wx, wy, wz, C, K):

@@ -45,6 +45,9 @@ class CompliantConfig:
     integration_scheme: str = "runge_kutta3"
     accuracy: float = 1e-4
     max_step: float = 1e-3      # s; larger steps let fast balls tunnel through the racket
+    # Slip speed [m/s] below which friction is regularised. Drake's 1e-4 default makes a ball pushed
+    # along the blade stiff enough to cut the integrator's steps to 1e-8 s.
+    stiction_tolerance: float = 1e-2
     ball: ContactMaterial = field(default_factory=lambda: ContactMaterial(5.4e4, 0.0, 0.1875))
     table: ContactMaterial = field(default_factory=lambda: ContactMaterial(5.4e4, 0.1065, 0.1875))
     racket: ContactMaterial = field(default_factory=lambda: ContactMaterial(5.4e4, 0.2795, 0.1875))
@@ -52,7 +55,8 @@ class CompliantConfig:
     floor: ContactMaterial = field(default_factory=lambda: ContactMaterial(5.4e4, 0.3, 0.3))
 
     def __post_init__(self) -> None:
-        require_positive("CompliantConfig", accuracy=self.accuracy, max_step=self.max_step)
+        require_positive("CompliantConfig", accuracy=self.accuracy, max_step=self.max_step,
+                         stiction_tolerance=self.stiction_tolerance)
         if self.integration_scheme not in ("runge_kutta3", "runge_kutta5", "implicit_euler",
                                            "radau3", "bogacki_shampine3"):
             raise ConfigError(
@@ -73,13 +77,24 @@ class EventConfig:
     """
 
     time_step: float = 0.002
+    # Drag is recomputed every drag_hold_steps plant steps and held, time-centred (world/aero.py);
+    # 1 = every step. 5 (10 ms) costs about 2e-5 m over a 0.35 s flight, a third of the step time less.
+    drag_hold_steps: int = 5
     racket_impulse_on_arm: bool = False
     max_racket_speed: float = 20.0
-    sap: bool = True   # SAP enforces joint limits; else the lagged approximation
+    # Both are solved by SAP, which enforces joint and effort limits; "lagged" was 1.7x faster for
+    # the actuated arm (24x against 14x real time, arm held by the controller, 2 ms).
+    discrete_contact_approximation: str = "lagged"
 
     def __post_init__(self) -> None:
         require_positive("EventConfig", time_step=self.time_step,
                          max_racket_speed=self.max_racket_speed)
+        if not 1 <= self.drag_hold_steps <= 50:
+            raise ConfigError(f"EventConfig.drag_hold_steps must lie in [1, 50], got "
+                              f"{self.drag_hold_steps!r}")
+        if self.discrete_contact_approximation not in ("lagged", "sap", "similar"):
+            raise ConfigError("EventConfig.discrete_contact_approximation must be 'lagged', 'sap' or "
+                              f"'similar', got {self.discrete_contact_approximation!r}")
         if self.time_step > 0.005:
             raise ConfigError(f"EventConfig.time_step {self.time_step} s is too coarse for the arm; "
                               "use at most 5 ms (1-2 ms recommended)")

@@ -28,6 +28,7 @@ from tabletennis.world.aero import to_plant_velocity, true_velocity
 from tabletennis.world.racket import BladeGeometry, RacketMotion
 
 _PREDICTION_HORIZON = 0.3   # s of flight predicted ahead for static impacts
+_PREDICTION_STEP = 0.01     # s; RK4 at 10 ms predicts an impact time to ~1e-8 s, plenty to skip by
 _CONTACT_MARGIN = 0.005     # m of slack in the racket reachability bound
 
 
@@ -43,16 +44,33 @@ class EventEngine:
         cfg = world.config
         self._h = cfg.event.time_step
         self._model: BallModel = world.ball_model
+        self._predictor = BallModel(cfg.ball, cfg.impacts, cfg.scene, max_step=_PREDICTION_STEP)
         self._blade: BladeGeometry = world.blade
         self._r = cfg.ball.radius
         self._vmax = cfg.event.max_racket_speed
         self._impulse_on_arm = cfg.event.racket_impulse_on_arm
         self._static_until: float | None = None   # no static impact before this time
         self._static_until_is_impact = False       # whether _static_until is an impact's time
+        self._hold_steps = cfg.event.drag_hold_steps
+        self._drag_valid_until = -1                # step index at which the held drag expires
 
     def invalidate(self) -> None:
-        """The ball's state was changed from outside (serve, park): forget the prediction."""
+        """The ball's state was changed (serve, park, impact): forget the prediction and the drag."""
         self._static_until = None
+        self._drag_valid_until = -1
+
+    def _drag_steps(self, k: int, n: int) -> int:
+        """Refreshes the held drag if it expired at step k; the steps (<= n) it stays valid for."""
+        if self._w.ball_held:
+            if self._drag_valid_until < 0:
+                self._w.refresh_aero(1)             # the gravity-compensating hold force
+                self._drag_valid_until = 1 << 62
+            return n
+        if k >= self._drag_valid_until:
+            steps = min(self._hold_steps, n)
+            self._w.refresh_aero(steps)
+            self._drag_valid_until = k + steps
+        return min(n, self._drag_valid_until - k)
 
     # Stepping -------------------------------------------------------------------------------------
     def advance_to(self, t: float) -> None:
@@ -62,14 +80,17 @@ class EventEngine:
         k_target = math.ceil(t / h - 1e-9)
         while k < k_target:
             if self._w.ball_held:
+                self._drag_steps(k, k_target - k)
                 sim.AdvanceTo(k_target * h)
                 k = k_target
                 break
             n = min(self._safe_steps(k * h), k_target - k)
             if n >= 1:
+                n = self._drag_steps(k, n)
                 k += n
                 sim.AdvanceTo(k * h)
                 continue
+            self._drag_steps(k, 1)
             self._checked_step(k)
             k += 1
 
@@ -78,7 +99,7 @@ class EventEngine:
         h = self._h
         state = self._w.ball_state_at_now()
         if self._static_until is None or t >= self._static_until:
-            res = self._model.simulate(state, t + _PREDICTION_HORIZON, max_impacts=1)
+            res = self._predictor.simulate(state, t + _PREDICTION_HORIZON, max_impacts=1)
             self._static_until = res.impacts[0].t if res.impacts else t + _PREDICTION_HORIZON
             # Without an impact in the horizon, the horizon's end is the next time to look again.
             self._static_until_is_impact = bool(res.impacts)

@@ -56,8 +56,9 @@ class World:
         plant_config = MultibodyPlantConfig(
             time_step=h,
             contact_model="point",
+            stiction_tolerance=config.compliant.stiction_tolerance,
             # Ignored by the continuous (compliant) plant.
-            discrete_contact_approximation="sap" if config.event.sap else "lagged",
+            discrete_contact_approximation=config.event.discrete_contact_approximation,
         )
         self.plant: MultibodyPlant
         self.scene_graph: SceneGraph
@@ -75,15 +76,18 @@ class World:
 
         ball_instance = self.handles.ball_body.model_instance()
         self._ball_instance = ball_instance
+        # The ball's generalized velocities are [w_WB, v_WB]: its force sits 3 past their start.
+        v_start = self.handles.ball_body.floating_velocities_start_in_v()
         self.aero = self.builder.AddSystem(
-            BallAero(self.handles.ball_body.index(), config.ball, self._half_step))
+            BallAero(self.plant.num_velocities(), v_start + 3, config.ball, self._half_step,
+                     sampled=self.event_mode and config.event.drag_hold_steps > 1))
         self.aero.set_name("ball_aero")
         self.readout = self.builder.AddSystem(BallStateReadout(config.ball, self._half_step))
         self.readout.set_name("ball_state_readout")
         ball_state = self.plant.get_state_output_port(ball_instance)
         self.builder.Connect(ball_state, self.aero.get_input_port())
         self.builder.Connect(self.aero.get_output_port(),
-                             self.plant.get_applied_spatial_force_input_port())
+                             self.plant.get_applied_generalized_force_input_port())
         self.builder.Connect(ball_state, self.readout.get_input_port())
 
         self.visualizer = None
@@ -97,6 +101,7 @@ class World:
         self.launches: list[BallState] = []
         self._pending: list[BallState] = []
         self.diagram = None
+        self._engine: EventEngine | None = None
         self.simulator: Simulator | None = None
         self.ball_held = True
 
@@ -181,6 +186,8 @@ class World:
         self.ball_held = held
         self.aero.set_hold(self._aero_context, held)
         self.readout.set_hold(self._readout_context, held)
+        if self._engine is not None:
+            self._engine.invalidate()
 
     def schedule_launch(self, state: BallState) -> None:
         """Launches the ball with `state` at time state.t (>= now)."""
@@ -222,6 +229,10 @@ class World:
             self._set_held(True)
 
     # Racket and arm -------------------------------------------------------------------------------
+    def refresh_aero(self, steps: int) -> None:
+        """Event mode: recomputes the held drag for the next `steps` plant steps (see BallAero)."""
+        self.aero.refresh(self._aero_context, steps)
+
     def racket_pose_now(self):
         return self.handles.racket_frame.CalcPoseInWorld(self.plant_context)
 

@@ -37,9 +37,11 @@ def test_bounce_points_and_times_agree_across_modes(k):
         assert np.linalg.norm(bounce.p - ref.p) < 0.01, mode
         assert abs(bounce.t - ref.t) < 1e-3, mode
         if mode is ImpactMode.EVENT:
-            # Event mode resolves the bounce with the reference law itself: far tighter.
-            assert np.linalg.norm(bounce.p - ref.p) < 1e-4
-            np.testing.assert_allclose(bounce.v_after, ref.v_after, atol=1e-4)
+            # Event mode resolves the bounce with the reference law itself: far tighter (the
+            # plant's flight to it differs by its held drag, ~1e-4 m after 0.4 s).
+            assert np.linalg.norm(bounce.p - ref.p) < 5e-4
+            assert abs(bounce.t - ref.t) < 1e-4
+            np.testing.assert_allclose(bounce.v_after, ref.v_after, atol=2e-3)
 
 
 def test_after_the_bounce_the_modes_agree_where_compliant_contact_holds_the_coefficients():

@@ -1,0 +1,160 @@
+"""Simulation speed of the world in each impact mode, with the arm stroking and balls being hit.
+
+The arm tracks a repeated forehand-like stroke (a C2 cubic spline through ready, backswing, hit and
+finish postures) under inverse-dynamics control on its own arm-only plant. One ball per stroke is
+launched so that it meets the racket at the stroke's hitting time: a first run with the ball parked
+finds where the racket actually is at each hitting time (tracking error included), and each ball is
+flown backwards from just in front of the blade there with the reference model. The timed run then
+simulates the same strokes with the balls.
+
+    python benchmarks/sim_speed.py [--quick] [--strokes N]
+
+Prints per mode: simulated seconds, wall seconds, real-time factor, racket hits; last line JSON
+{"event_rtf": ..., "compliant_rtf": ..., ...}. Goals (one core): event >= 20x, compliant >= 2x.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+from pydrake.trajectories import PiecewisePolynomial
+from pydrake.systems.primitives import Demultiplexer, TrajectorySource
+
+from tabletennis.ball.flight import fly
+from tabletennis.ball.model import BallState
+from tabletennis.control.controller import add_arm_controller
+from tabletennis.world.config import ImpactMode, WorldConfig
+from tabletennis.world.world import World
+
+# Postures from InverseKinematics (racket centre / normal targets), chosen so that the arm stays
+# behind the table's end line: the racket meets the ball as it passes the robot's end of the table.
+# Postures from InverseKinematics (racket centre / normal targets, joint limits shrunk by 0.35 rad,
+# each solve started from the previous posture), chosen so that the arm stays behind the table's end
+# line: the racket meets the ball as it passes the robot's end of the table.
+Q_READY = np.array([-0.45, -0.33, -0.48, 2.18, -3.24, -1.25, -0.49])    # racket (0.18, -0.07, -0.53)
+Q_BACK = np.array([-0.8, 0.15, -0.72, 1.82, -3.53, -0.81, -0.61])       # racket (0.53, 0.03, -0.57)
+Q_HIT = np.array([-0.55, -0.2, -0.31, 1.87, -3.49, -1.18, -0.73])       # racket (0.32, -0.13, -0.63)
+Q_FINISH = np.array([-0.12, 0.06, 0.1, 2.11, -3.02, -1.21, -0.64])      # racket (-0.03, -0.28, -0.47)
+PERIOD = 1.5                      # s per stroke
+KNOTS = (0.0, 0.35, 0.65, 0.95)   # ready, backswing, hit, finish within a period
+LEAD = 0.4                        # s of ball flight before the hit
+START = 0.3                       # s of rest before the first stroke
+
+
+def stroke_trajectory(strokes: int) -> tuple[PiecewisePolynomial, list[float]]:
+    times, knots = [], []
+    for k in range(strokes):
+        t0 = START + k * PERIOD
+        for dt, q in zip(KNOTS, (Q_READY, Q_BACK, Q_HIT, Q_FINISH)):
+            times.append(t0 + dt)
+            knots.append(q)
+    times = [0.0] + times + [START + strokes * PERIOD, START + strokes * PERIOD + 0.5]
+    knots = [Q_READY] + knots + [Q_READY, Q_READY]
+    traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
+        times, np.array(knots).T, np.zeros(7), np.zeros(7))
+    hit_times = [START + k * PERIOD + KNOTS[2] for k in range(strokes)]
+    return traj, hit_times
+
+
+def build_world(mode: ImpactMode, traj: PiecewisePolynomial) -> World:
+    world = World(WorldConfig(mode=mode))
+    ctrl = add_arm_controller(world.builder, world)
+    source = world.builder.AddSystem(TrajectorySource(traj, output_derivative_order=2))
+    demux = world.builder.AddSystem(Demultiplexer([14, 7]))
+    world.builder.Connect(source.get_output_port(), demux.get_input_port())
+    world.builder.Connect(demux.get_output_port(0), ctrl.desired_state_input)
+    world.builder.Connect(demux.get_output_port(1), ctrl.desired_acceleration_input)
+    world.finalize()
+    world.set_arm_state(Q_READY)
+    return world
+
+
+def fly_back_through_bounce(p, v, duration: float, cfg: WorldConfig, h: float = 1e-3):
+    """The state `duration` seconds earlier of a ball now at (p, v), undoing one table bounce."""
+    z_contact = cfg.scene.table_top_z + cfg.ball.radius
+    e_t = cfg.impacts.table.tangential_factor
+    e_n = cfg.impacts.table.normal_restitution
+    t, bounced = 0.0, False
+    while t < duration - 1e-12:
+        step = min(h, duration - t)
+        p1, v1 = fly(p, v, np.zeros(3), -step, cfg.ball, max_step=step)
+        if not bounced and p1[2] < z_contact:
+            lo, hi = 0.0, step             # backwards time to the contact
+            for _ in range(50):
+                mid = 0.5 * (lo + hi)
+                if fly(p, v, np.zeros(3), -mid, cfg.ball, max_step=step)[0][2] > z_contact:
+                    lo = mid
+                else:
+                    hi = mid
+            pc, vc = fly(p, v, np.zeros(3), -lo, cfg.ball, max_step=step)
+            v_before = np.array([vc[0] / e_t, vc[1] / e_t, -vc[2] / e_n])   # the thesis law undone
+            p, v, t, bounced = pc, v_before, t + lo, True
+            continue
+        p, v, t = p1, v1, t + step
+    return p, v
+
+
+def aimed_balls(mode: ImpactMode, traj, hit_times) -> tuple[list[BallState], float]:
+    """Launch states meeting the racket face at each hitting time, and the peak racket speed."""
+    probe = build_world(mode, traj)
+    cfg = probe.config
+    launches, peak = [], 0.0
+    for t_hit in hit_times:
+        probe.advance_to(t_hit)
+        X = probe.racket_pose_now()
+        v_racket = probe.racket_velocity_now().translational()
+        peak = max(peak, float(np.linalg.norm(v_racket)))
+        n = X.rotation().matrix()[:, 2]
+        if n @ np.array([0.0, -1.0, 0.0]) < 0:   # the face turned towards the opponent
+            n = -n
+        p_aim = X.translation() + n * (cfg.ball.radius + 0.5 * probe.blade.thickness)
+        v_aim = np.array([0.0, 3.5, 1.5])         # rising after its bounce on the robot's half
+        p0, v0 = fly_back_through_bounce(p_aim, v_aim, LEAD, cfg)
+        launches.append(BallState.make(t_hit - LEAD, p0, v0))
+    return launches, peak
+
+
+def measure(mode: ImpactMode, strokes: int) -> dict:
+    traj, hit_times = stroke_trajectory(strokes)
+    launches, peak = aimed_balls(mode, traj, hit_times)
+    world = build_world(mode, traj)
+    for s in launches:
+        world.schedule_launch(s)
+    t_end = START + strokes * PERIOD
+    wall0 = time.perf_counter()
+    world.advance_to(t_end)
+    wall = time.perf_counter() - wall0
+    hits = sum(1 for i in world.impacts if i.surface == "racket")
+    return {"sim_s": t_end, "wall_s": wall, "rtf": t_end / wall, "racket_hits": hits,
+            "balls": len(launches), "peak_racket_speed": peak}
+
+
+def run(*, quick: bool = False, strokes: int | None = None) -> dict:
+    strokes = strokes or (2 if quick else 8)
+    results = {}
+    for mode in (ImpactMode.EVENT, ImpactMode.COMPLIANT):
+        r = measure(mode, strokes)
+        results[mode.value] = r
+        print(f"{mode.value:9s}: {r['sim_s']:.2f} s simulated in {r['wall_s']:.2f} s wall = "
+              f"{r['rtf']:.1f}x real time; {r['racket_hits']}/{r['balls']} balls hit "
+              f"(peak racket speed {r['peak_racket_speed']:.1f} m/s)", flush=True)
+    return {"event_rtf": round(results["event"]["rtf"], 2),
+            "compliant_rtf": round(results["compliant"]["rtf"], 2),
+            "event_hits": results["event"]["racket_hits"],
+            "compliant_hits": results["compliant"]["racket_hits"],
+            "balls": results["event"]["balls"]}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="a run of well under a minute")
+    parser.add_argument("--strokes", type=int, default=None, help="strokes (balls) per mode")
+    args = parser.parse_args()
+    print(json.dumps(run(quick=args.quick, strokes=args.strokes)))
+
+
+if __name__ == "__main__":
+    main()
