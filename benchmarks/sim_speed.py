@@ -26,6 +26,7 @@ from pydrake.systems.primitives import Demultiplexer, TrajectorySource
 from tabletennis.ball.flight import fly
 from tabletennis.ball.model import BallState
 from tabletennis.control.controller import add_arm_controller
+from tabletennis.control.postures import READY
 from tabletennis.world.config import ImpactMode, WorldConfig
 from tabletennis.world.world import World
 
@@ -34,7 +35,7 @@ from tabletennis.world.world import World
 # Postures from InverseKinematics (racket centre / normal targets, joint limits shrunk by 0.35 rad,
 # each solve started from the previous posture), chosen so that the arm stays behind the table's end
 # line: the racket meets the ball as it passes the robot's end of the table.
-Q_READY = np.array([-0.45, -0.33, -0.48, 2.18, -3.24, -1.25, -0.49])    # racket (0.18, -0.07, -0.53)
+Q_READY = READY                                                           # racket (0.18, -0.07, -0.53)
 Q_BACK = np.array([-0.8, 0.15, -0.72, 1.82, -3.53, -0.81, -0.61])       # racket (0.53, 0.03, -0.57)
 Q_HIT = np.array([-0.55, -0.2, -0.31, 1.87, -3.49, -1.18, -0.73])       # racket (0.32, -0.13, -0.63)
 Q_FINISH = np.array([-0.12, 0.06, 0.1, 2.11, -3.02, -1.21, -0.64])      # racket (-0.03, -0.28, -0.47)
