@@ -44,7 +44,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
+from scipy.optimize import brentq, minimize_scalar
 
 from tabletennis.ball.impact import surface_impact
 from tabletennis.ball.model import BallModel, BallState, PlaneCrossing
@@ -69,10 +69,11 @@ _LOB_TIME = 1.6
 _NEWTON_ITERATIONS = 8
 #: Convergence of the shooting [m] on the bounce y and the crossing x, z.
 _SOLVE_TOL = 1e-8
-#: The coarse Newton stage must reach this [m] before the reference model takes over.
-_COARSE_TOL = 1e-7
+#: The coarse Newton stage stops at this miss [m]; the coarse copy and the reference model differ
+#: by about 5e-7 m, so the reference model's chord steps take over from there.
+_COARSE_TOL = 1e-6
 #: The guess stage's tolerance [m] on the bounce y, and its secant budget per launch speed.
-_GUESS_TOL = 1e-4
+_GUESS_TOL = 1e-3
 _SECANT_ITERATIONS = 12
 
 
@@ -267,7 +268,7 @@ def solve_serve(p_WLaunch: np.ndarray, target_xz_W: tuple[float, float], y_WBoun
         err_guess = float(np.max(np.abs(err)))
         jac = _jacobian(lambda u: residual(coarse, u), v, err)
         for _ in range(_NEWTON_ITERATIONS):
-            if np.max(np.abs(err)) < _SOLVE_TOL:
+            if np.max(np.abs(err)) < _COARSE_TOL:
                 break
             v = v - _solve(jac, err)
             err_next = residual(coarse, v)
@@ -279,22 +280,26 @@ def solve_serve(p_WLaunch: np.ndarray, target_xz_W: tuple[float, float], y_WBoun
                             f"{err_guess:.2e} m) did not converge (last miss "
                             f"{np.max(np.abs(err)):.2e} m)")
             continue
-        # Stage 3: chord steps with the reference model, reusing the coarse Jacobian.
-        for _ in range(_NEWTON_ITERATIONS):
-            err = residual(model, v)
-            if np.max(np.abs(err)) < _SOLVE_TOL:
-                break
-            v = v - _solve(jac, err)
-        else:
-            failures.append(f"the shooting from v_WLaunch={np.round(v_guess, 3).tolist()} m/s did "
-                            f"not converge (last miss {np.max(np.abs(err)):.2e} m)")
-            continue
-        flights[0] += 1
+        # Stage 3: chord steps with the reference model, reusing the coarse Jacobian. Each step
+        # flies the full model (table and net boxes, floor), which over the table's interior gives
+        # the same bounce and crossing as the residual, so the flight that checks convergence also
+        # validates the serve.
         try:
-            return _validate(model, BallState.make(t0, p_WLaunch, v, w), x_t, z_t, y_b, checks,
-                             flights[0])
+            for _ in range(_NEWTON_ITERATIONS):
+                flights[0] += 1
+                sol, err = _validate(model, BallState.make(t0, p_WLaunch, v, w), target, checks,
+                                     flights[0])
+                if np.max(np.abs(err)) < _SOLVE_TOL:
+                    return sol
+                v = v - _solve(jac, err)
         except _Invalid as e:
             failures.append(str(e))
+            continue
+        miss = float(np.max(np.abs(err)))
+        if miss <= checks.tolerance:
+            return sol
+        failures.append(f"the shooting from v_WLaunch={np.round(v_guess, 3).tolist()} m/s did "
+                        f"not converge: it misses by {miss:.2e} m (tolerance {checks.tolerance} m)")
     if not failures:
         failures.append(
             f"out of reach; no launch speed up to {checks.max_speed} m/s from p_WLaunch="
@@ -416,20 +421,46 @@ def _planar_guesses(model: BallModel, t0: float, p0: np.ndarray, heading: np.nda
         v = speed * u
         return _residual(model, t0, p0, v, w, z_contact, checks.horizon)[2] - z_t, v
 
+    def root(t_a, f_a, t_b, f_b):
+        try:
+            t1 = brentq(lambda t: _unreachable_is_error(height_miss(t)[0]), t_a, t_b, xtol=2e-3)
+        except _Unreachable:
+            t1 = t_a if abs(f_a) < abs(f_b) else t_b
+        return height_miss(t1)[1]
+
     t1_grid = np.geomspace(d_h / vmax, _LOB_TIME, _SCAN_POINTS)
-    prev = height_miss(t1_grid[0])
+    scan = [height_miss(t1_grid[0])[0]]
     for k in range(1, len(t1_grid)):
-        cur = height_miss(t1_grid[k])
-        if prev[0] is not None and cur[0] is not None and (prev[0] > 0.0) != (cur[0] > 0.0):
-            try:
-                t1 = brentq(lambda t: _unreachable_is_error(height_miss(t)[0]),
-                            t1_grid[k - 1], t1_grid[k], xtol=1e-4)
-            except _Unreachable:
-                t1 = t1_grid[k - 1] if abs(prev[0]) < abs(cur[0]) else t1_grid[k]
-            _, v = height_miss(t1)
+        scan.append(height_miss(t1_grid[k])[0])
+        f_a, f_b = scan[k - 1], scan[k]
+        if f_a is not None and f_b is not None and (f_a > 0.0) != (f_b > 0.0):
+            v = root(t1_grid[k - 1], f_a, t1_grid[k], f_b)
             if v is not None:
                 yield v
-        prev = cur
+    # Two solutions close together (near the highest or lowest crossing a bounce allows) can hide
+    # between two scan points: look inside each scanned extremum on the wrong side of the target.
+    for k in range(1, len(t1_grid) - 1):
+        f_a, f, f_b = scan[k - 1], scan[k], scan[k + 1]
+        if f_a is None or f is None or f_b is None:
+            continue
+        sign = 1.0 if f < 0.0 else -1.0         # a maximum below the target, or a minimum above
+        if not (sign * f >= sign * f_a and sign * f >= sign * f_b):
+            continue
+        ext = minimize_scalar(lambda t: -sign * _inf_if_none(height_miss(t)[0], sign),
+                              bounds=(t1_grid[k - 1], t1_grid[k + 1]), method="bounded",
+                              options={"xatol": 2e-3})
+        f_ext = -sign * ext.fun
+        if not sign * f_ext > 0.0:
+            continue
+        for t_a, fa, t_b, fb in ((t1_grid[k - 1], f_a, ext.x, f_ext), (ext.x, f_ext,
+                                                                         t1_grid[k + 1], f_b)):
+            v = root(t_a, fa, t_b, fb)
+            if v is not None:
+                yield v
+
+
+def _inf_if_none(x, sign):
+    return -sign * np.inf if x is None else x
 
 
 class _Unreachable(Exception):
@@ -442,9 +473,15 @@ def _unreachable_is_error(x):
     return x
 
 
-def _validate(model: BallModel, launch: BallState, x_t: float, z_t: float, y_b: float,
-              checks: ServeChecks, evaluations: int) -> ServeSolution:
-    """Flies the launch state with the full model and checks it is the serve that was asked for."""
+def _validate(model: BallModel, launch: BallState, target: np.ndarray, checks: ServeChecks,
+              evaluations: int) -> tuple[ServeSolution, np.ndarray]:
+    """Flies the launch state with the full model and checks it is a serve of the requested kind.
+
+    Returns the solution and its miss (bounce y, crossing x, crossing z) - target, shape (3,) [m];
+    raises _Invalid, naming the launch velocity, if the flight is not a serve: too fast, hits the
+    net or misses the table, clears the net by less than the clearance, bounces outside the robot's
+    half or more than once, or never crosses the end plane.
+    """
     scene = model.scene
     r = model.ball.radius
     speed = float(np.linalg.norm(launch.v))
@@ -483,14 +520,12 @@ def _validate(model: BallModel, launch: BallState, x_t: float, z_t: float, y_b: 
     if end is None:
         raise _Invalid(f"v_WLaunch={v_txt} m/s never crosses the end plane "
                        f"y={scene.y_robot_end:.4f} m within {checks.horizon} s")
-    miss_cross = float(math.hypot(end.p[0] - x_t, end.p[2] - z_t))
-    miss_bounce = abs(bounce.p[1] - y_b)
-    if miss_cross > checks.tolerance or miss_bounce > checks.tolerance:
-        raise _Invalid(f"v_WLaunch={v_txt} m/s misses: crossing by {miss_cross:.2e} m, bounce by "
-                       f"{miss_bounce:.2e} m (tolerance {checks.tolerance} m)")
-    return ServeSolution(launch=launch, p_WBounce=bounce.p.copy(), t_bounce=bounce.t,
-                         p_WNet=net.p.copy(), p_WCross=end.p.copy(), v_WCross=end.v.copy(),
-                         t_cross=end.t, crossing_error=miss_cross, evaluations=evaluations)
+    err = np.array([bounce.p[1], end.p[0], end.p[2]]) - target
+    sol = ServeSolution(launch=launch, p_WBounce=bounce.p.copy(), t_bounce=bounce.t,
+                        p_WNet=net.p.copy(), p_WCross=end.p.copy(), v_WCross=end.v.copy(),
+                        t_cross=end.t, crossing_error=float(math.hypot(err[1], err[2])),
+                        evaluations=evaluations)
+    return sol, err
 
 
 # The launcher's configuration ----------------------------------------------------------------------
