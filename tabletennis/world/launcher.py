@@ -58,14 +58,15 @@ from tabletennis.world.replay import (ReplayConfig, ReplayedState, Rejected, loa
 #: z-axis of the world frame.
 _Z_W = np.array([0.0, 0.0, 1.0])
 #: Integration step [s] of the coarse copy of the model the search stages fly (RK4; its bounce and
-#: crossing points differ from the 2 ms reference by well under a millimetre, which the reference-model
-#: Newton steps then remove). A flight costs about 20 of the model's steps at this size instead of 400.
+#: crossing points differ from the 2 ms reference by about 5e-7 m, which the reference-model Newton
+#: steps then remove). A flight costs about 20 of the model's steps at this size instead of 400.
 _COARSE_STEP = 0.04
 #: Drag-free flight times [s] to the bounce scanned for a bracket of the crossing height, log-spaced
 #: from the launcher's top speed to a lob of _LOB_TIME.
 _SCAN_POINTS = 10
 _LOB_TIME = 1.6
-#: Newton iterations per stage; convergence is quadratic (coarse) or gains ~4 digits per step (chord).
+#: Newton iterations per stage; the coarse stage converges quadratically, the chord steps gain 1-4
+#: digits each (more for serves without spin, whose coarse Jacobian is closer to the reference one).
 _NEWTON_ITERATIONS = 8
 #: Convergence of the shooting [m] on the bounce y and the crossing x, z.
 _SOLVE_TOL = 1e-8
@@ -128,7 +129,7 @@ class ServeChecks:
     table_margin: the bounce point (ball centre) must lie this far inside the table's edges and
         the net line (2 cm: an edge ball bounces unpredictably).
     tolerance: largest accepted miss of the requested crossing point and bounce y (1 mm; the
-        solver typically reaches 1e-9 m).
+        solver normally stops below 1e-8 m, this only bounds a shooting that stalls).
     max_speed: the launcher's top speed [m/s] (15 m/s: faster than any ball-gun serve needs; a
         faster solution means the request is out of reach).
     horizon: longest flight [s] searched for the bounce and the crossing.
@@ -164,8 +165,9 @@ class ServeSolution:
         its time [s].
     crossing_error : float
         |p_WCross - requested crossing| [m], from the validating flight.
-    evaluations : int
-        Flights of the ball model spent by the solve (coarse and reference).
+    flights : float
+        Ball-model flights the solve spent, coarse and reference (a descent-only flight of the
+        search counts as half); about 40 for a typical serve, 2-3 of them with the reference model.
     """
 
     launch: BallState
@@ -176,7 +178,7 @@ class ServeSolution:
     v_WCross: np.ndarray
     t_cross: float
     crossing_error: float
-    evaluations: int
+    flights: float
 
 
 def solve_serve(p_WLaunch: np.ndarray, target_xz_W: tuple[float, float], y_WBounce: float,
@@ -188,19 +190,21 @@ def solve_serve(p_WLaunch: np.ndarray, target_xz_W: tuple[float, float], y_WBoun
     and the end-plane crossing's x and z (3). The residual flies the ball with `model` over an
     unbounded table plane (no net, no table edges) so that it is smooth in v_WLaunch: free flight to
     the plane z = table_top_z + radius, the model's table impact law there, free flight to the end
-    plane. Over the table's interior that is exactly what the full model does, so the solution is
-    then flown once more with the full model (table and net boxes, floor) and validated.
+    plane. Over the table's interior that is exactly what the full model does (same steps, same
+    crossing search), so the reference stage flies the full model (table and net boxes, floor)
+    instead and each of its flights also validates the serve.
 
     Stages: (1) the launch direction and speed along the straight heading that bounce at y_WBounce
     and cross at the requested height, by one-dimensional bracketed solves with a copy of the model
     at a coarse integration step (`_planar_guesses`; several if several exist, flattest first);
     (2) Newton on all three components with that coarse copy (a forward-difference Jacobian;
-    sidespin bends the path off the straight heading); (3) chord steps with the reference model
-    reusing the coarse Jacobian, until the bounce y and the crossing x, z are met to 1e-8 m;
-    (4) validation by a full-model flight. The first candidate that validates is returned. (scipy's
-    `root` / `least_squares` on the three velocity components directly were tried first: from a
-    drag-free guess they stall where the flat serve and the lob to the same bounce fold into each
-    other, and they spend 3 flights per Jacobian where (3) spends none.)
+    sidespin bends the path off the straight heading); (3) chord steps with the full reference
+    model reusing the coarse Jacobian, until the bounce y and the crossing x, z are met to 1e-8 m,
+    each flight checked by `_validate` (speed, net clearance, one bounce inside the robot's half).
+    The first candidate that validates is returned. (scipy's `root` / `least_squares` on the three
+    velocity components from a drag-free guess were tried first: they stall where the flat serve
+    and the lob to the same bounce fold into each other, and spend 3 flights per Jacobian where
+    stage 3 spends none.)
 
     Parameters
     ----------
@@ -362,7 +366,7 @@ def _residual(model: BallModel, t0: float, p: np.ndarray, v: np.ndarray, w: np.n
 
 def _planar_guesses(model: BallModel, t0: float, p0: np.ndarray, heading: np.ndarray,
                     w: np.ndarray, z_contact: float, y_b: float, z_t: float, checks: ServeChecks,
-                    flights: list[int]):
+                    flights: list[float]):
     """Launch velocities along the straight heading that bounce at y_b and cross at height z_t.
 
     Yields them flattest (shortest flight to the bounce) first. Without sidespin the ball's
@@ -474,7 +478,7 @@ def _unreachable_is_error(x):
 
 
 def _validate(model: BallModel, launch: BallState, target: np.ndarray, checks: ServeChecks,
-              evaluations: int) -> tuple[ServeSolution, np.ndarray]:
+              flights: float) -> tuple[ServeSolution, np.ndarray]:
     """Flies the launch state with the full model and checks it is a serve of the requested kind.
 
     Returns the solution and its miss (bounce y, crossing x, crossing z) - target, shape (3,) [m];
@@ -524,7 +528,7 @@ def _validate(model: BallModel, launch: BallState, target: np.ndarray, checks: S
     sol = ServeSolution(launch=launch, p_WBounce=bounce.p.copy(), t_bounce=bounce.t,
                         p_WNet=net.p.copy(), p_WCross=end.p.copy(), v_WCross=end.v.copy(),
                         t_cross=end.t, crossing_error=float(math.hypot(err[1], err[2])),
-                        evaluations=evaluations)
+                        flights=flights)
     return sol, err
 
 
@@ -758,7 +762,7 @@ class Launcher:
         self._targets_rng = np.random.default_rng(targets_seed)
         self._serves: list[Serve] = []
         self._rejected: list[Rejected] = []
-        self._t_next = config.start_time
+        self._times = [config.start_time]
         self._cache: dict[tuple[float, float, float], ServeSolution] = {}
         if replaying:
             self._states = load_measured_states(config.replay.path)
@@ -835,17 +839,18 @@ class Launcher:
         return (lo, hi) if lo <= hi else None
 
     # Serving -----------------------------------------------------------------------------------
-    def _next_time(self, k: int) -> float:
-        if k > 0:
-            lo, hi = self.config.serve_interval
-            self._t_next += float(self._times_rng.uniform(lo, hi))
-        return self._t_next
+    def _launch_time(self, k: int) -> float:
+        """Launch time of serve k: drawn once, so a serve that failed and is asked for again keeps it."""
+        lo, hi = self.config.serve_interval
+        while len(self._times) <= k:
+            self._times.append(self._times[-1] + float(self._times_rng.uniform(lo, hi)))
+        return self._times[k]
 
     def _make_serve(self, k: int) -> Serve:
         mode = self.config.mode
         if mode is ServeMode.REPLAY:
             return self._replay_serve(k)
-        t = self._next_time(k)
+        t = self._launch_time(k)
         c = self.config
         cx, cz = c.target_center
         width, height = c.target_size
@@ -929,7 +934,7 @@ class Launcher:
                 elif len(self._rejected) == n:
                     raise _Exhausted(f"replay of {rc.path}: none of its {n} states can be served")
                 continue
-            t = self._next_time(k)
+            t = self._launch_time(k)
             launch = out.launch
             return Serve(index=k, t_launch=t, launch=BallState.make(t, launch.p, launch.v, launch.w),
                          mode=ServeMode.REPLAY, p_WTarget=None, bounce_distance=None,

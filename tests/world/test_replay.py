@@ -257,3 +257,14 @@ def test_replay_of_a_file_with_nothing_to_serve(tmp_path):
 def test_replay_of_a_malformed_file_fails_when_the_launcher_is_built(tmp_path):
     with pytest.raises(DataFormatError, match=r"record 0 \(id 10\): missing field"):
         replay_launcher(write(tmp_path, [_with(SHORT_SERVE, pos_y=_DROP)]))
+
+
+def test_replay_mode_loads_from_yaml(tmp_path):
+    from tabletennis.config import load_yaml
+    path = write(tmp_path, [SHORT_SERVE])
+    cfg_file = tmp_path / "launcher.yaml"
+    cfg_file.write_text(f"mode: replay\nseed: 3\nreplay:\n  path: {path}\n  magnus: true\n")
+    cfg = load_yaml(LauncherConfig, cfg_file)
+    assert cfg.mode is ServeMode.REPLAY and cfg.replay.magnus and cfg.replay.path == str(path)
+    (serve,) = Launcher(cfg).serves(1)
+    assert serve.record_id == 10 and serve.magnus
