@@ -1,9 +1,9 @@
-"""The ball launcher: serves from the opponent's side onto the robot's half, solved with the ball model.
+"""The ball launcher: serves onto the robot's half, solved and checked with the reference ball model.
 
 The thesis's launcher (section 2.4.1) serves "randomly ... to the work space of the robot", so that
 the ball "passes the robot's end of the table in an area of approximately 2 m x 0.75 m" (the
-biomimetic player's virtual hitting plane); chapter 3 (section 3.3.3) serves "equally distributed on an
-area of 1.1 m x 0.3 m" and evaluates a fixed and an oscillating launcher (Fig. 3.8). This module
+biomimetic player's virtual hitting plane); chapter 3 (section 3.3.3) serves "equally distributed on
+an area of 1.1 m x 0.3 m" and evaluates a fixed and an oscillating launcher (Fig. 3.8). This module
 reproduces those serves in our world frame W (frames.py: origin at the robot base, -y towards the
 opponent, z up):
 
@@ -535,7 +535,7 @@ def _validate(model: BallModel, launch: BallState, target: np.ndarray, checks: S
 # The launcher's configuration ----------------------------------------------------------------------
 
 class ServeMode(enum.Enum):
-    """Where the serves go: the thesis's random and fixed/oscillating launchers, or measured states."""
+    """Where serves go: the thesis's random and fixed/oscillating launchers, or measured states."""
 
     RANDOM = "random"            # uniform over the target area and the bounce range (thesis 2.4.1)
     FIXED = "fixed"              # always the area's centre (thesis Fig. 3.8a)
@@ -572,7 +572,9 @@ class LauncherConfig:
         it at most about 0.9 m (d = 0.5) / 0.35 m (d = 0.8) / 0.17 m (d = 1.0) high (ball centre
         above the surface), and from a launcher at x = 0 only bounces at d >= 0.76 m reach
         x = +-1 m while staying on the table, so parts of the thesis's 2 m x 0.75 m area (its
-        high outer corners) cannot be served at all: random mode redraws those (see `Launcher`).
+        high outer corners) cannot be served at all: random mode redraws those (see `Launcher`);
+        with the defaults about one request in five is redrawn (25 in a seeded batch of 100
+        serves; 8 for the chapter-3 area).
 
     Modes:
       mode: ServeMode (random).
@@ -840,7 +842,7 @@ class Launcher:
 
     # Serving -----------------------------------------------------------------------------------
     def _launch_time(self, k: int) -> float:
-        """Launch time of serve k: drawn once, so a serve that failed and is asked for again keeps it."""
+        """Launch time of serve k, drawn once: a serve that failed and is asked again keeps it."""
         lo, hi = self.config.serve_interval
         while len(self._times) <= k:
             self._times.append(self._times[-1] + float(self._times_rng.uniform(lo, hi)))

@@ -166,7 +166,8 @@ def load_measured_states(path: str | Path) -> list[MeasuredState]:
             raise DataFormatError(f"{where}: missing field(s) {missing}")
         unknown = sorted(set(rec) - set(RECORD_FIELDS))
         if unknown:
-            raise DataFormatError(f"{where}: unknown field(s) {unknown}; expected {list(RECORD_FIELDS)}")
+            raise DataFormatError(f"{where}: unknown field(s) {unknown}; expected "
+                                  f"{list(RECORD_FIELDS)}")
         rid = rec["id"]
         if isinstance(rid, bool) or not (isinstance(rid, int) or (isinstance(rid, str) and rid)):
             raise DataFormatError(f"{where}: field 'id' must be an integer or a non-empty string, "
@@ -233,7 +234,8 @@ def screen_state(state: MeasuredState, model: BallModel, *, start_margin: float 
                                   f"{start_margin} m of the table's footprint")
     if not p[2] >= scene.table_top_z + r:
         return Rejected(state.id, f"starts off the table region: {where}, below the playing "
-                                  f"surface plus the ball radius (z_W >= {scene.table_top_z + r:.4f} m)")
+                                  f"surface plus the ball radius (z_W >= "
+                                  f"{scene.table_top_z + r:.4f} m)")
     res = model.simulate(s, horizon, planes=(PlaneCrossing("end", 1, scene.y_robot_end),),
                          stop_on=("end", "floor"))
     end = next((c for c in res.crossings if c.name == "end"), None)

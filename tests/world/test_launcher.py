@@ -1,5 +1,6 @@
-"""The ball launcher: serves land where asked (checked by an independent flight of the reference model),
-spin has the right physical sense, the sequence is seeded, and bad requests and configs say what is wrong.
+"""The ball launcher: serves land where asked (checked by an independent flight of the reference
+model), spin has the right physical sense, the sequence is seeded, and bad requests and configs say
+what is wrong.
 """
 
 from __future__ import annotations

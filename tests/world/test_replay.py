@@ -14,6 +14,7 @@ import pytest
 
 from tabletennis.ball.model import BallModel, BallState, PlaneCrossing
 from tabletennis.ball.params import BallParams
+from tabletennis.config import load_yaml
 from tabletennis.errors import DataFormatError, ServeError
 from tabletennis.frames import SceneConfig
 from tabletennis.world.launcher import (Launcher, LauncherConfig, ServeMode, SpinKind, solve_serve,
@@ -158,7 +159,8 @@ def test_screening_reports_every_state_the_robot_cannot_see(tmp_path, model):
     assert list(reasons) == [11, 12, 13, 14, 15, 16]          # none dropped, in file order
     assert reasons[11].startswith("moving away from the robot")
     assert reasons[12].startswith("starts off the table region") and "0.5 m" in reasons[12]
-    assert reasons[13].startswith("starts off the table region") and "below the playing" in reasons[13]
+    assert reasons[13].startswith("starts off the table region")
+    assert "below the playing" in reasons[13]
     assert reasons[14].startswith("hits the floor")
     assert reasons[15].startswith("never bounces on the robot's half") and "none" in reasons[15]
     assert reasons[16].startswith("never reaches the robot's end plane")
@@ -260,7 +262,6 @@ def test_replay_of_a_malformed_file_fails_when_the_launcher_is_built(tmp_path):
 
 
 def test_replay_mode_loads_from_yaml(tmp_path):
-    from tabletennis.config import load_yaml
     path = write(tmp_path, [SHORT_SERVE])
     cfg_file = tmp_path / "launcher.yaml"
     cfg_file.write_text(f"mode: replay\nseed: 3\nreplay:\n  path: {path}\n  magnus: true\n")
