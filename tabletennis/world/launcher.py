@@ -376,9 +376,12 @@ def _planar_guesses(model: BallModel, t0: float, p0: np.ndarray, heading: np.nda
     unknown. For a fixed direction the bounce moves monotonically further with the speed, which
     secant steps solve; the direction is parameterised by the drag-free flight time T1 to the
     bounce (log-spaced from the launcher's top speed to a slow lob), the crossing height is scanned
-    along it, and every sign change of (height - z_t) is refined with brentq. This reduces the search
-    to robust one-dimensional solves; the fold that makes a direct three-dimensional Newton stall
-    (the flat serve and the lob to the same bounce) never appears.
+    along it, and every sign change of (height - z_t) is refined with brentq; last, a bounded
+    maximisation (minimisation) inside each scanned maximum below (minimum above) the target finds
+    pairs of solutions that hide between two scan points near the highest (lowest) crossing a
+    bounce allows. This reduces the search to robust one-dimensional solves; the fold that makes a
+    direct three-dimensional Newton stall (the flat serve and the lob to the same bounce) never
+    appears.
     """
     g = model.ball.gravity
     vmax = checks.max_speed
