@@ -19,7 +19,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from tabletennis.ball.flight import acceleration, rk4_step
+from tabletennis.ball.flight import acceleration
 from tabletennis.ball.params import BallParams
 
 BALL_STATE_SIZE = 13   # free body: quaternion, position, angular velocity, velocity
@@ -107,9 +107,12 @@ class BallAero(LeafSystem):
             vx = x[10] + self._half_step * ax
             vy = x[11] + self._half_step * ay
             vz = x[12] + self._half_step * (az - g)
-        if lead > 0.0:
-            _, v = rk4_step(np.zeros(3), np.array([vx, vy, vz]), x[7:10], lead, ball)
-            vx, vy, vz = v
+        if lead > 0.0:   # fly there: one midpoint (RK2) step, ~1e-8 m/s for leads of a few ms
+            ax, ay, az = _aero_acceleration(vx, vy, vz, wx, wy, wz, C, K)
+            half = 0.5 * lead
+            mx, my, mz = vx + half * ax, vy + half * ay, vz + half * (az - g)
+            ax, ay, az = _aero_acceleration(mx, my, mz, wx, wy, wz, C, K)
+            vx, vy, vz = vx + lead * ax, vy + lead * ay, vz + lead * (az - g)
         ax, ay, az = _aero_acceleration(vx, vy, vz, wx, wy, wz, C, K)
         return (m * ax, m * ay, m * az)
 

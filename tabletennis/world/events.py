@@ -2,9 +2,9 @@
 
 The ball has no contact in the plant; the plant integrates its flight (drag from `BallAero`, half-step
 staggered, so second order). Between plant steps this engine:
-  1. skips ahead over steps in which no impact can happen: the next table / net / floor impact is
-     predicted with the reference model once per ball-state change, and the racket cannot be reached
-     sooner than (distance - blade radius - ball radius) / (|v_ball| + max_racket_speed);
+  1. skips ahead over steps in which no impact can happen: no surface can be reached sooner than its
+     gap over the ball's speed, nor the racket sooner than (distance - blade radius - ball radius) /
+     (|v_ball| + max_racket_speed);
   2. on every other step, records the ball and racket states at the step's start, lets the plant take
      the step, then re-flies the ball over the step with the reference model against the static
      surfaces and against the racket moving between its start and end poses (`RacketMotion`); the
@@ -22,14 +22,15 @@ import numpy as np
 
 from tabletennis.ball.flight import hermite, rk4_step
 from tabletennis.ball.impact import surface_impact
-from tabletennis.ball.model import BallModel, BallState, Impact
+from tabletennis.ball.model import SURFACES, BallModel, BallState, Impact
 from tabletennis.errors import TableTennisError
 from tabletennis.world.aero import to_plant_velocity, true_velocity
 from tabletennis.world.racket import BladeGeometry, RacketMotion
 
-_PREDICTION_HORIZON = 0.3   # s of flight predicted ahead for static impacts
-_PREDICTION_STEP = 0.01     # s; RK4 at 10 ms predicts an impact time to ~1e-8 s, plenty to skip by
-_CONTACT_MARGIN = 0.005     # m of slack in the racket reachability bound
+_CONTACT_MARGIN = 0.002     # m of slack in the reachability bounds
+_PREDICT_BELOW = 4          # steps: below this gap bound, predict the next static impact instead
+_PREDICTION_HORIZON = 0.2   # s of flight predicted ahead
+_PREDICTION_STEP = 0.01     # s; RK4 at 10 ms places an impact to ~1e-8 s, plenty to skip by
 
 
 class RacketSpeedError(TableTennisError):
@@ -44,20 +45,21 @@ class EventEngine:
         cfg = world.config
         self._h = cfg.event.time_step
         self._model: BallModel = world.ball_model
-        self._predictor = BallModel(cfg.ball, cfg.impacts, cfg.scene, max_step=_PREDICTION_STEP)
         self._blade: BladeGeometry = world.blade
         self._r = cfg.ball.radius
         self._vmax = cfg.event.max_racket_speed
         self._impulse_on_arm = cfg.event.racket_impulse_on_arm
-        self._static_until: float | None = None   # no static impact before this time
-        self._static_until_is_impact = False       # whether _static_until is an impact's time
         self._hold_steps = cfg.event.drag_hold_steps
         self._drag_valid_until = -1                # step index at which the held drag expires
+        self._safe_until = -1                      # step index up to which no impact can happen
+        self._predictor = BallModel(cfg.ball, cfg.impacts, cfg.scene, max_step=_PREDICTION_STEP)
+        self._next_static: float | None = None     # predicted time before the next static impact
 
     def invalidate(self) -> None:
         """The ball's state was changed (serve, park, impact): forget the prediction and the drag."""
-        self._static_until = None
         self._drag_valid_until = -1
+        self._safe_until = -1
+        self._next_static = None
 
     def _drag_steps(self, k: int, n: int) -> int:
         """Refreshes the held drag if it expired at step k; the steps (<= n) it stays valid for."""
@@ -84,7 +86,9 @@ class EventEngine:
                 sim.AdvanceTo(k_target * h)
                 k = k_target
                 break
-            n = min(self._safe_steps(k * h), k_target - k)
+            if k >= self._safe_until:
+                self._safe_until = k + self._safe_steps(k * h)
+            n = min(self._safe_until - k, k_target - k)
             if n >= 1:
                 n = self._drag_steps(k, n)
                 k += n
@@ -95,23 +99,33 @@ class EventEngine:
             k += 1
 
     def _safe_steps(self, t: float) -> int:
-        """Steps from t guaranteed to contain no impact."""
+        """Steps from t guaranteed to contain no impact.
+
+        Every gap (table, net, floor, racket) is 1-Lipschitz in the ball's position, so no impact can
+        happen before the ball has closed the smallest gap at its greatest closing speed. Skips shrink
+        geometrically as a contact nears, then the steps are checked one by one.
+        """
         h = self._h
         state = self._w.ball_state_at_now()
-        if self._static_until is None or t >= self._static_until:
-            res = self._predictor.simulate(state, t + _PREDICTION_HORIZON, max_impacts=1)
-            self._static_until = res.impacts[0].t if res.impacts else t + _PREDICTION_HORIZON
-            # Without an impact in the horizon, the horizon's end is the next time to look again.
-            self._static_until_is_impact = bool(res.impacts)
-        n_static = int((self._static_until - t) / h) - 1
-        if not self._static_until_is_impact:
-            n_static += 1
+        # The ball may speed up under gravity while we skip: allow 1 m/s more than it has now, and
+        # never skip longer than gravity needs to add that 1 m/s.
+        n_max = int(1.0 / (self._w.config.ball.gravity * h))
+        ball_speed = float(np.linalg.norm(state.v)) + 1.0
+        static_gap = min(self._model.gap(s, state.p)[0] for s in SURFACES)
+        n_static = int((static_gap - _CONTACT_MARGIN) / (ball_speed * h)) if static_gap > 0 else 0
+        if n_static < _PREDICT_BELOW:
+            # Close to a surface but maybe moving along it (a low bounce, a lob over the net): the
+            # reference model's prediction of the next impact, once per ball-state change.
+            if self._next_static is None or self._next_static <= t:
+                res = self._predictor.simulate(state, t + _PREDICTION_HORIZON, max_impacts=1)
+                self._next_static = (res.impacts[0].t - h if res.impacts
+                                     else t + _PREDICTION_HORIZON)
+            n_static = max(n_static, int((self._next_static - t) / h))
         X_WR = self._w.racket_pose_now()
         d = float(np.linalg.norm(state.p - X_WR.translation()))
         free = d - self._blade.radius - self._r - _CONTACT_MARGIN
-        closing = float(np.linalg.norm(state.v)) + self._vmax
-        n_racket = int(free / (closing * h)) if free > 0 else 0
-        return max(0, min(n_static, n_racket))
+        n_racket = int(free / ((ball_speed + self._vmax) * h)) if free > 0 else 0
+        return max(0, min(n_static, n_racket, n_max))
 
     def _checked_step(self, k: int) -> None:
         h = self._h
@@ -134,6 +148,7 @@ class EventEngine:
         if changed:
             w.write_ball_state(state)
             self.invalidate()
+            w.settle()
 
     def _resolve_step(self, s0: BallState, t1: float, motion: RacketMotion):
         """Flies the ball over [s0.t, t1] through every impact; returns (state at t1, any impact)."""

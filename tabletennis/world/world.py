@@ -43,6 +43,9 @@ from tabletennis.world.models import add_scene, collision_geometry_ids
 from tabletennis.world.racket import BladeGeometry, blade_gap
 
 
+_SETTLE_CHUNK = 0.02   # s; compliant mode checks for a ball to lay to rest this often
+
+
 class World:
     """The plant, its ball physics in the configured impact mode, and the serve schedule."""
 
@@ -100,6 +103,7 @@ class World:
         self.impacts: list[Impact] = []
         self.launches: list[BallState] = []
         self._pending: list[BallState] = []
+        self._rest_at: np.ndarray | None = None
         self.diagram = None
         self._engine: EventEngine | None = None
         self.simulator: Simulator | None = None
@@ -199,6 +203,7 @@ class World:
 
     def _launch(self, state: BallState) -> None:
         now = self.time
+        self._rest_at = None
         if now > state.t + 1e-12:   # event mode: the step grid is past the launch time
             res = self.ball_model.simulate(state, now)
             self.impacts.extend(res.impacts)
@@ -224,9 +229,19 @@ class World:
 
     def record_impact(self, impact: Impact) -> None:
         self.impacts.append(impact)
-        if impact.surface == "floor" and self.event_mode and abs(impact.v_after[2]) < 0.05:
-            # The ball has come to rest on the floor: hold it there.
-            self._set_held(True)
+        if impact.surface == "floor":
+            # Out of play: after this bounce the ball is laid to rest where it landed (`settle`).
+            self._rest_at = impact.p.copy()
+
+    def settle(self) -> None:
+        """Lays a ball that has bounced on the floor to rest there (held), in either mode."""
+        if self._rest_at is None:
+            return
+        p = self._rest_at.copy()
+        p[2] = self.config.scene.floor_z + self.config.ball.radius + 1e-3   # just clear of it
+        self._rest_at = None
+        self._set_held(True)
+        self.write_ball_state(BallState.make(self.time, p, np.zeros(3)))
 
     # Racket and arm -------------------------------------------------------------------------------
     def refresh_aero(self, steps: int) -> None:
@@ -284,8 +299,11 @@ class World:
             return
         if self._engine is not None:
             self._engine.advance_to(t)
-        else:
-            self.simulator.AdvanceTo(t)
+            return
+        # Compliant: in short chunks, so that a ball that bounced on the floor is laid to rest.
+        while self.time < t:
+            self.simulator.AdvanceTo(min(t, self.time + _SETTLE_CHUNK))
+            self.settle()
 
     def _require_finalized(self) -> None:
         if self.simulator is None:
@@ -335,7 +353,7 @@ class ContactMonitor:
                     self._open[name] = (t_c, p_c, n, v_c, state.w.copy(), v_s)
                 elif name in self._open and g >= 0.0:
                     t_c, p_c, n_c, v_c, w_c, v_s = self._open.pop(name)
-                    w.impacts.append(Impact(t_c, name, p_c, n_c, v_c, state.v.copy(), w_c,
-                                            state.w.copy(), v_surface=v_s))
+                    w.record_impact(Impact(t_c, name, p_c, n_c, v_c, state.v.copy(), w_c,
+                                           state.w.copy(), v_surface=v_s))
         self._last = (state.t, state.v.copy(), state.p.copy(), gaps)
         return EventStatus.Succeeded()
