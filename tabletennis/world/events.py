@@ -28,6 +28,7 @@ from tabletennis.world.aero import to_plant_velocity, true_velocity
 from tabletennis.world.racket import BladeGeometry, RacketMotion
 
 _CONTACT_MARGIN = 0.002     # m of slack in the reachability bounds
+_SWEEP_DEPTH = 6            # racket sweep resolved to 2^-6 of a step (31 us at 2 ms) before bisection
 _PREDICT_BELOW = 4          # steps: below this gap bound, predict the next static impact instead
 _PREDICTION_HORIZON = 0.2   # s of flight predicted ahead
 _PREDICTION_STEP = 0.01     # s; RK4 at 10 ms places an impact to ~1e-8 s, plenty to skip by
@@ -190,25 +191,17 @@ class EventEngine:
             s = (t - ta) / dt
             return motion.gap(t, hermite(p0, v0, p1, v1, dt, s), self._blade, self._r)[0]
 
-        if g1 <= 0.0:
-            lo, hi = ta, t_end
-        else:
-            frac = dt / (motion.t1 - motion.t0)
-            sweep = (float(np.linalg.norm(p1 - p0))
-                     + frac * float(np.linalg.norm(motion.p_WR1 - motion.p_WR0))
-                     + frac * motion.rotation_angle * (self._blade.radius + self._r))
-            if g0 + g1 > 1.01 * sweep:
-                return None
-            lo = hi = None
-            prev = ta
-            for j in range(1, 17):
-                t = ta + dt * j / 16.0
-                if gap(t) <= 0.0:
-                    lo, hi = prev, t
-                    break
-                prev = t
-            if lo is None:
-                return None
+        # The gap changes no faster than the relative path length per time (Lipschitz), bounded by
+        # the ball's travel plus the blade's translation and rotation sweep over the interval.
+        frac = dt / (motion.t1 - motion.t0)
+        sweep = (float(np.linalg.norm(p1 - p0))
+                 + frac * float(np.linalg.norm(motion.p_WR1 - motion.p_WR0))
+                 + frac * motion.rotation_angle * (self._blade.radius + self._r))
+        rate = 1.05 * sweep / dt + 1e-9
+        bracket = _first_crossing(gap, ta, g0, t_end, g1, rate, _SWEEP_DEPTH)
+        if bracket is None:
+            return None
+        lo, hi = bracket
         for _ in range(40):
             mid = 0.5 * (lo + hi)
             if gap(mid) > 0.0:
@@ -243,6 +236,28 @@ class EventEngine:
         w.record_impact(Impact(t_hit, "racket", ph.copy(), n, vh.copy(), v_after, state.w.copy(),
                                w_after, v_surface=v_surface))
         return BallState(t_hit, ph, v_after, w_after)
+
+
+def _first_crossing(gap, a: float, ga: float, b: float, gb: float, rate: float, depth: int):
+    """Earliest bracket (lo, hi) with gap(lo) > 0 >= gap(hi) in [a, b], or None.
+
+    ga > 0. An interval is pruned when its end gaps are too large for the gap to reach zero between
+    them at `rate` (gap(a) + gap(b) > rate (b - a)); otherwise it is halved, left half first, down to
+    2^-depth of the step. A dip shallower and shorter than that resolution can be missed.
+    """
+    if gb > 0.0 and ga + gb > rate * (b - a):
+        return None
+    if depth == 0:
+        return (a, b) if gb <= 0.0 else None
+    m = 0.5 * (a + b)
+    gm = gap(m)
+    if gm <= 0.0:
+        left = _first_crossing(gap, a, ga, m, gm, rate, depth - 1)
+        return left if left is not None else (a, m)
+    left = _first_crossing(gap, a, ga, m, gm, rate, depth - 1)
+    if left is not None:
+        return left
+    return _first_crossing(gap, m, gm, b, gb, rate, depth - 1)
 
 
 def read_ball_state(plant, context, instance, ball, half_step: float, held: bool,

@@ -104,10 +104,16 @@ class World:
         self.launches: list[BallState] = []
         self._pending: list[BallState] = []
         self._rest_at: np.ndarray | None = None
+        self._kept: list = []
         self.diagram = None
         self._engine: EventEngine | None = None
         self.simulator: Simulator | None = None
         self.ball_held = True
+
+    def keep_alive(self, obj) -> None:
+        """Holds a Python object for the world's lifetime (e.g. a control plant that a C++ block
+        added to the builder points to: pydrake does not keep it alive once the block is built in)."""
+        self._kept.append(obj)
 
     # Ports ----------------------------------------------------------------------------------------
     @property
