@@ -118,43 +118,74 @@ def aimed_balls(mode: ImpactMode, traj, hit_times) -> tuple[list[BallState], flo
     return launches, peak
 
 
-def measure(mode: ImpactMode, strokes: int) -> dict:
+def measure_floor(strokes: int, repeats: int) -> float:
+    """Event-mode world with the same strokes and no ball in play: the plant + controller alone.
+
+    Its real-time factor is the ceiling of the event mode on this machine; the ratio of the two says
+    what the ball's event handling costs, independently of how fast the machine is today.
+    """
+    traj, _ = stroke_trajectory(strokes)
+    t_end = START + strokes * PERIOD
+    walls = []
+    for _ in range(repeats):
+        world = build_world(ImpactMode.EVENT, traj)
+        wall0 = time.perf_counter()
+        world.advance_to(t_end)
+        walls.append(time.perf_counter() - wall0)
+    return t_end / min(walls)
+
+
+def measure(mode: ImpactMode, strokes: int, repeats: int) -> dict:
+    """Times `repeats` identical runs; the machine is noisy, so the fastest is the figure."""
     traj, hit_times = stroke_trajectory(strokes)
     launches, peak = aimed_balls(mode, traj, hit_times)
-    world = build_world(mode, traj)
-    for s in launches:
-        world.schedule_launch(s)
     t_end = START + strokes * PERIOD
-    wall0 = time.perf_counter()
-    world.advance_to(t_end)
-    wall = time.perf_counter() - wall0
-    hits = sum(1 for i in world.impacts if i.surface == "racket")
-    return {"sim_s": t_end, "wall_s": wall, "rtf": t_end / wall, "racket_hits": hits,
+    walls, hits = [], []
+    for _ in range(repeats):
+        world = build_world(mode, traj)
+        for s in launches:
+            world.schedule_launch(s)
+        wall0 = time.perf_counter()
+        world.advance_to(t_end)
+        walls.append(time.perf_counter() - wall0)
+        hits.append(sum(1 for i in world.impacts if i.surface == "racket"))
+    if len(set(hits)) != 1:
+        raise RuntimeError(f"repeated runs differ in their racket hits: {hits}")
+    wall = min(walls)
+    return {"sim_s": t_end, "wall_s": wall, "rtf": t_end / wall,
+            "rtf_median": t_end / float(np.median(walls)), "racket_hits": hits[0],
             "balls": len(launches), "peak_racket_speed": peak}
 
 
-def run(*, quick: bool = False, strokes: int | None = None) -> dict:
+def run(*, quick: bool = False, strokes: int | None = None, repeats: int = 3) -> dict:
     strokes = strokes or (2 if quick else 8)
     results = {}
     for mode in (ImpactMode.EVENT, ImpactMode.COMPLIANT):
-        r = measure(mode, strokes)
+        r = measure(mode, strokes, repeats)
         results[mode.value] = r
         print(f"{mode.value:9s}: {r['sim_s']:.2f} s simulated in {r['wall_s']:.2f} s wall = "
-              f"{r['rtf']:.1f}x real time; {r['racket_hits']}/{r['balls']} balls hit "
+              f"{r['rtf']:.1f}x real time (best of {repeats}; median {r['rtf_median']:.1f}x); "
+              f"{r['racket_hits']}/{r['balls']} balls hit "
               f"(peak racket speed {r['peak_racket_speed']:.1f} m/s)", flush=True)
+    floor = measure_floor(strokes, repeats)
+    print(f"no ball  : {floor:.1f}x real time (the plant and controller alone: event mode's "
+          f"ceiling; event mode reaches {results['event']['rtf'] / floor:.0%} of it)", flush=True)
     return {"event_rtf": round(results["event"]["rtf"], 2),
             "compliant_rtf": round(results["compliant"]["rtf"], 2),
             "event_hits": results["event"]["racket_hits"],
             "compliant_hits": results["compliant"]["racket_hits"],
-            "balls": results["event"]["balls"]}
+            "balls": results["event"]["balls"],
+            "no_ball_rtf": round(floor, 2),
+            "event_over_no_ball": round(results["event"]["rtf"] / floor, 3)}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a run of well under a minute")
     parser.add_argument("--strokes", type=int, default=None, help="strokes (balls) per mode")
+    parser.add_argument("--repeats", type=int, default=3, help="timed runs per mode (best counts)")
     args = parser.parse_args()
-    print(json.dumps(run(quick=args.quick, strokes=args.strokes)))
+    print(json.dumps(run(quick=args.quick, strokes=args.strokes, repeats=args.repeats)))
 
 
 if __name__ == "__main__":

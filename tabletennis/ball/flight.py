@@ -20,8 +20,17 @@ from tabletennis.ball.params import BallParams
 def acceleration(v: np.ndarray, w: np.ndarray, ball: BallParams) -> np.ndarray:
     """Acceleration of the ball [m/s^2]; v, w of shape (3,) or (N, 3)."""
     v = np.asarray(v, dtype=float)
-    if v.ndim == 1:   # the common single-ball case, without linalg.norm's overhead
-        speed = math.sqrt(float(v @ v))
+    if v.ndim == 1:   # the common single-ball case, on floats: numpy's per-call cost dominates here
+        vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
+        c = -ball.drag_C * math.sqrt(vx * vx + vy * vy + vz * vz)
+        ax, ay, az = c * vx, c * vy, c * vz - ball.gravity
+        k = ball.magnus_K
+        if k != 0.0:
+            wx, wy, wz = float(w[0]), float(w[1]), float(w[2])
+            ax += k * (wy * vz - wz * vy)
+            ay += k * (wz * vx - wx * vz)
+            az += k * (wx * vy - wy * vx)
+        return np.array([ax, ay, az])
     else:
         speed = np.sqrt(np.einsum("...i,...i->...", v, v))[..., None]
     a = -ball.drag_C * speed * v

@@ -105,6 +105,8 @@ class BallModel:
             "net": (np.array([-s.net_half_length, s.y_net - 0.5 * s.net_thickness, s.table_top_z]),
                     np.array([s.net_half_length, s.y_net + 0.5 * s.net_thickness, s.net_top_z])),
         }
+        self._box_bounds = {k: (tuple(map(float, lo)), tuple(map(float, hi)))
+                            for k, (lo, hi) in self._boxes.items()}
 
     # Geometry -------------------------------------------------------------------------------------
     def gap(self, surface: str, p: np.ndarray) -> tuple[float, np.ndarray]:
@@ -125,8 +127,23 @@ class BallModel:
         n[k % 3] = -1.0 if k < 3 else 1.0
         return -float(depths[k]) - r, n
 
+    def gap_value(self, surface: str, p) -> float:
+        """The gap of `gap` alone, on floats (the hot path of stepping and skipping)."""
+        r = self.ball.radius
+        px, py, pz = float(p[0]), float(p[1]), float(p[2])
+        if surface == "floor":
+            return pz - self.scene.floor_z - r
+        (lx, ly, lz), (hx, hy, hz) = self._box_bounds[surface]
+        dx = px - min(max(px, lx), hx)
+        dy = py - min(max(py, ly), hy)
+        dz = pz - min(max(pz, lz), hz)
+        d2 = dx * dx + dy * dy + dz * dz
+        if d2 > 1e-24:
+            return math.sqrt(d2) - r
+        return self.gap(surface, np.array([px, py, pz]))[0]   # inside the box: the slow path
+
     def _gaps(self, p: np.ndarray, surfaces) -> list[float]:
-        return [self.gap(s, p)[0] for s in surfaces]
+        return [self.gap_value(s, p) for s in surfaces]
 
     # Flight -------------------------------------------------------------------------------------
     def acceleration(self, v: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -206,14 +223,14 @@ class BallModel:
                 prev = 0.0
                 for j in range(1, 9):
                     s = j / 8.0
-                    if self.gap(surf, hermite(p0, v0, p1, v1, h, s))[0] <= 0.0:
+                    if self.gap_value(surf, hermite(p0, v0, p1, v1, h, s)) <= 0.0:
                         lo, hi = prev, s
                         break
                     prev = s
                 if lo is None:
                     continue
             # The contact must be an approach: the velocity points into the surface there.
-            s_hit = _bisect(lambda s: self.gap(surf, hermite(p0, v0, p1, v1, h, s))[0], lo, hi)
+            s_hit = _bisect(lambda s: self.gap_value(surf, hermite(p0, v0, p1, v1, h, s)), lo, hi)
             if best is None or s_hit < best[0]:
                 best = (s_hit, surf)
         if best is not None:

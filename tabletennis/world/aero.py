@@ -1,6 +1,10 @@
 """Aerodynamic force on the ball (drag, optional Magnus) and the ball's true-state readout.
 
-Both systems sit between the plant and the rest of the diagram and do one thing each.
+Both sit between the plant and the rest of the diagram and do one thing each. In event mode neither
+is a Python system: every Python LeafSystem in a diagram costs a call into Python at every simulator
+step (the simulator asks each system for its witness functions), measured at about a tenth of the
+event-mode step. There the force is a ConstantVectorSource whose value the event engine sets
+(`HeldBallAero`), and the readout is made of Drake's C++ blocks.
 
 The ball's plant state is the free body's [q (qw qx qy qz x y z), v (w_WB, v_WB)] (13 numbers).
 
@@ -17,7 +21,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, OutputPort
+from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, Multiplexer
 
 from tabletennis.ball.flight import acceleration
 from tabletennis.ball.params import BallParams
@@ -45,95 +50,33 @@ def to_plant_velocity(v: np.ndarray, w: np.ndarray, ball: BallParams, half_step:
     return v - half_step * acceleration(v, w, ball)
 
 
-class BallAero(LeafSystem):
-    """Drag -m C |v| v and Magnus m K_M (w x v) on the ball, as a generalized force.
+def aero_force(x: np.ndarray, held: bool, ball: BallParams, half_step: float,
+               lead: float = 0.0) -> tuple[float, float, float]:
+    """Aerodynamic force [N] on the ball, `lead` seconds after the time of its plant state x (13).
 
-    The ball's generalized velocities are [w_WB, v_WB] (world frame), so its generalized forces are
-    [torque, force] in the world frame.
-
-    Two ways to evaluate it:
-      * direct (sampled = False; compliant mode): the force follows the ball's state at every
-        integrator stage.
-      * sampled (sampled = True; event mode): the force is a discrete state that the event engine
-        sets with `refresh(context, steps)` for the next `steps` plant steps and that is held over
-        them, so the Python code runs once per few steps instead of at every step (it cost about 25
-        us of a 75 us step). A (staggered) plant step at t_k applies the force of time t_k, so the
-        time-centred value for steps t, t + h, ..., t + (steps - 1) h is the force at their mean time
-        t + (steps - 1) h / 2, reached by flying the ball there with the reference model: the flight
-        stays second order. The engine refreshes after every write of the ball's state.
-
-    Input ports:
-        ball_plant_state: the ball's 13-vector plant state.
-    Output ports:
-        generalized_force: the plant's generalized forces (num_velocities), zero except the ball's.
-    Parameters (numeric, in the Context):
-        hold (1): 1 parks the ball: the force cancels gravity and drag is off (the world also zeroes
-            the ball's velocity). 0 in play.
-    State (sampled only): the held force on the ball [N] (3).
+    held: the ball is parked; the force then cancels gravity. half_step: the stagger (h / 2, or 0).
+    The lead flight is one midpoint (RK2) step, ~1e-8 m/s for leads of a few ms. Plain floats: this
+    runs at every integrator stage in compliant mode, and numpy's per-call cost on 3-vectors would
+    dominate it.
     """
-
-    def __init__(self, num_velocities: int, ball_force_index: int, ball: BallParams,
-                 half_step: float = 0.0, sampled: bool = False):
-        super().__init__()
-        self._f0 = int(ball_force_index)   # index of the ball's force x in the generalized forces
-        self._ball = ball
-        self._half_step = float(half_step)
-        self._sampled = sampled
-        self._state_port = self.DeclareVectorInputPort("ball_plant_state", BALL_STATE_SIZE)
-        self._hold_index = self.DeclareNumericParameter(BasicVector([1.0]))
-        if sampled:
-            self._force_state = self.DeclareDiscreteState(3)
-            self.DeclareVectorOutputPort("generalized_force", num_velocities, self._output_held,
-                                         prerequisites_of_calc={self.xd_ticket()})
-        else:
-            self.DeclareVectorOutputPort("generalized_force", num_velocities, self._output_direct)
-
-    def set_hold(self, context, held: bool) -> None:
-        context.get_mutable_numeric_parameter(self._hold_index).SetAtIndex(0, 1.0 if held else 0.0)
-
-    # The force ------------------------------------------------------------------------------------
-    def _force(self, context, lead: float = 0.0) -> tuple[float, float, float]:
-        """Force on the ball, `lead` seconds after the context's time (flown there if lead > 0)."""
-        x = self._state_port.Eval(context)
-        held = context.get_numeric_parameter(self._hold_index).GetAtIndex(0) > 0.5
-        ball = self._ball
-        m = ball.mass
-        if held:
-            return (0.0, 0.0, m * ball.gravity)
-        wx, wy, wz, vx, vy, vz = x[7], x[8], x[9], x[10], x[11], x[12]
-        C, K, g = ball.drag_C, ball.magnus_K, ball.gravity
-        for _ in range(2 if self._half_step else 0):   # the stagger (see true_velocity)
-            ax, ay, az = _aero_acceleration(vx, vy, vz, wx, wy, wz, C, K)
-            vx = x[10] + self._half_step * ax
-            vy = x[11] + self._half_step * ay
-            vz = x[12] + self._half_step * (az - g)
-        if lead > 0.0:   # fly there: one midpoint (RK2) step, ~1e-8 m/s for leads of a few ms
-            ax, ay, az = _aero_acceleration(vx, vy, vz, wx, wy, wz, C, K)
-            half = 0.5 * lead
-            mx, my, mz = vx + half * ax, vy + half * ay, vz + half * (az - g)
-            ax, ay, az = _aero_acceleration(mx, my, mz, wx, wy, wz, C, K)
-            vx, vy, vz = vx + lead * ax, vy + lead * ay, vz + lead * (az - g)
+    m = ball.mass
+    if held:
+        return (0.0, 0.0, m * ball.gravity)
+    wx, wy, wz, vx, vy, vz = x[7], x[8], x[9], x[10], x[11], x[12]
+    C, K, g = ball.drag_C, ball.magnus_K, ball.gravity
+    for _ in range(2 if half_step else 0):   # the stagger (see true_velocity)
         ax, ay, az = _aero_acceleration(vx, vy, vz, wx, wy, wz, C, K)
-        return (m * ax, m * ay, m * az)
-
-    def _write(self, output, f) -> None:
-        out = output.get_mutable_value()
-        out[:] = 0.0
-        out[self._f0:self._f0 + 3] = f
-
-    def _output_direct(self, context, output) -> None:
-        self._write(output, self._force(context))
-
-    def _output_held(self, context, output) -> None:
-        self._write(output, context.get_discrete_state(self._force_state).value())
-
-    def refresh(self, context, steps: int) -> None:
-        """Sets the held force for the next `steps` plant steps from the ball's state now."""
-        if not self._sampled:
-            return
-        lead = (steps - 1) * self._half_step   # (steps - 1) h / 2
-        f = self._force(context, lead=lead)
-        context.get_mutable_discrete_state(self._force_state).SetFromVector(f)
+        vx = x[10] + half_step * ax
+        vy = x[11] + half_step * ay
+        vz = x[12] + half_step * (az - g)
+    if lead > 0.0:
+        ax, ay, az = _aero_acceleration(vx, vy, vz, wx, wy, wz, C, K)
+        half = 0.5 * lead
+        mx, my, mz = vx + half * ax, vy + half * ay, vz + half * (az - g)
+        ax, ay, az = _aero_acceleration(mx, my, mz, wx, wy, wz, C, K)
+        vx, vy, vz = vx + lead * ax, vy + lead * ay, vz + lead * (az - g)
+    ax, ay, az = _aero_acceleration(vx, vy, vz, wx, wy, wz, C, K)
+    return (m * ax, m * ay, m * az)
 
 
 def _aero_acceleration(vx, vy, vz, wx, wy, wz, C, K):
@@ -147,29 +90,101 @@ def _aero_acceleration(vx, vy, vz, wx, wy, wz, C, K):
     return ax, ay, az
 
 
-class BallStateReadout(LeafSystem):
-    """The ball's true state [p_WBall, v_WBall, w_WBall] (9) from its plant state.
+class BallAero(LeafSystem):
+    """Drag -m C |v| v and Magnus m K_M (w x v) on the ball, as a generalized force that follows the
+    ball's state at every integrator stage (compliant mode).
+
+    The ball's generalized velocities are [w_WB, v_WB] (world frame), so its generalized forces are
+    [torque, force] in the world frame.
 
     Input ports:
         ball_plant_state: the ball's 13-vector plant state.
     Output ports:
-        ball_state: [p_WBall (3), v_WBall (3), w_WBall (3)], SI units, world frame.
+        generalized_force: the plant's generalized forces (num_velocities), zero except the ball's.
+    Parameters (numeric, in the Context):
+        hold (1): 1 parks the ball: the force cancels gravity and drag is off. 0 in play.
     """
 
-    def __init__(self, ball: BallParams, half_step: float = 0.0):
+    def __init__(self, num_velocities: int, ball_force_index: int, ball: BallParams):
         super().__init__()
+        self._f0 = int(ball_force_index)   # index of the ball's force x in the generalized forces
         self._ball = ball
-        self._half_step = float(half_step)
         self._state_port = self.DeclareVectorInputPort("ball_plant_state", BALL_STATE_SIZE)
         self._hold_index = self.DeclareNumericParameter(BasicVector([1.0]))
-        self.DeclareVectorOutputPort("ball_state", 9, self._calc)
+        self.DeclareVectorOutputPort("generalized_force", num_velocities, self._calc)
 
     def set_hold(self, context, held: bool) -> None:
         context.get_mutable_numeric_parameter(self._hold_index).SetAtIndex(0, 1.0 if held else 0.0)
 
     def _calc(self, context, output) -> None:
-        x = self._state_port.Eval(context)
         held = context.get_numeric_parameter(self._hold_index).GetAtIndex(0) > 0.5
-        w = x[7:10]
-        v = true_velocity(x[10:13], w, self._ball, self._half_step, held)
-        output.SetFromVector(np.concatenate([x[4:7], v, w]))
+        f = aero_force(self._state_port.Eval(context), held, self._ball, 0.0)
+        out = output.get_mutable_value()
+        out[:] = 0.0
+        out[self._f0:self._f0 + 3] = f
+
+
+class HeldBallAero:
+    """Event mode: the aerodynamic force held over a few plant steps, set by the event engine.
+
+    The force lives in a ConstantVectorSource's value (a numeric parameter of its Context), so the
+    plant reads it without calling Python. `refresh(context, x, held, steps)` sets it for the next
+    `steps` plant steps from the ball's plant state x now. A (staggered) plant step at t_k applies the
+    force of time t_k, so the time-centred value for steps t, t + h, ..., t + (steps - 1) h is the
+    force at their mean time t + (steps - 1) h / 2: the flight stays second order in the hold (3e-5 m
+    off the reference after 0.35 s for 5 steps of 2 ms). The engine refreshes after every write of the
+    ball's state.
+    """
+
+    def __init__(self, builder: DiagramBuilder, num_velocities: int, ball_force_index: int,
+                 ball: BallParams, half_step: float):
+        self._f0 = int(ball_force_index)
+        self._ball = ball
+        self._half_step = float(half_step)
+        self._value = np.zeros(num_velocities)
+        self.source = builder.AddSystem(ConstantVectorSource(self._value))
+        self.source.set_name("ball_aero_held")
+
+    def get_output_port(self) -> OutputPort:
+        return self.source.get_output_port()
+
+    def refresh(self, source_context, x: np.ndarray, held: bool, steps: int) -> None:
+        lead = (steps - 1) * self._half_step   # (steps - 1) h / 2
+        self._value[self._f0:self._f0 + 3] = aero_force(x, held, self._ball, self._half_step, lead)
+        self.source.get_mutable_source_value(source_context).SetFromVector(self._value)
+
+
+def add_ball_state_readout(builder: DiagramBuilder, ball_plant_state: OutputPort,
+                           generalized_force: OutputPort, num_velocities: int,
+                           ball_force_index: int, ball: BallParams, half_step: float) -> OutputPort:
+    """Adds the ball's true-state readout; returns its output port `ball_state`.
+
+    ball_state: [p_WBall (3), v_WBall (3), w_WBall (3)], SI units, world frame. Drake C++ blocks:
+        v_WBall = v_plant + h/2 (F / m + g), with F the applied aerodynamic force, undoes the stagger
+        (exactly for a force held over the step, to ~1e-4 m/s otherwise); with half_step = 0 the
+        plant's velocity is passed through.
+    """
+    n_in = BALL_STATE_SIZE + num_velocities
+    D = np.zeros((9, n_in))
+    D[0:3, 4:7] = np.eye(3)       # p_WBall from q = [quaternion, position]
+    D[3:6, 10:13] = np.eye(3)     # v from v = [w, v]
+    D[6:9, 7:10] = np.eye(3)      # w
+    offset = np.zeros(9)
+    if half_step:
+        f0 = BALL_STATE_SIZE + ball_force_index
+        D[3:6, f0:f0 + 3] = half_step / ball.mass * np.eye(3)
+        offset[5] = -half_step * ball.gravity
+    mux = builder.AddSystem(Multiplexer([BALL_STATE_SIZE, num_velocities]))
+    mux.set_name("ball_state_inputs")
+    gain = builder.AddSystem(MatrixGain(D))
+    gain.set_name("ball_state_readout")
+    const = builder.AddSystem(ConstantVectorSource(offset))
+    const.set_name("ball_state_gravity_half_step")
+    add = builder.AddSystem(Adder(2, 9))
+    add.set_name("ball_state")
+    builder.Connect(ball_plant_state, mux.get_input_port(0))
+    builder.Connect(generalized_force, mux.get_input_port(1))
+    builder.Connect(mux.get_output_port(), gain.get_input_port())
+    builder.Connect(gain.get_output_port(), add.get_input_port(0))
+    builder.Connect(const.get_output_port(), add.get_input_port(1))
+    return add.get_output_port()

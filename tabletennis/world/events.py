@@ -22,7 +22,7 @@ import numpy as np
 
 from tabletennis.ball.flight import hermite, rk4_step
 from tabletennis.ball.impact import surface_impact
-from tabletennis.ball.model import SURFACES, BallModel, BallState, Impact
+from tabletennis.ball.model import SURFACES, BallModel, BallState, FlightResult, Impact
 from tabletennis.errors import TableTennisError
 from tabletennis.world.aero import to_plant_velocity, true_velocity
 from tabletennis.world.racket import BladeGeometry, RacketMotion
@@ -55,6 +55,8 @@ class EventEngine:
         self._safe_until = -1                      # step index up to which no impact can happen
         self._predictor = BallModel(cfg.ball, cfg.impacts, cfg.scene, max_step=_PREDICTION_STEP)
         self._next_static: float | None = None     # predicted time before the next static impact
+        self._static_possible = True               # for the next step, from _safe_steps
+        self._racket_possible = True
 
     def invalidate(self) -> None:
         """The ball's state was changed (serve, park, impact): forget the prediction and the drag."""
@@ -62,16 +64,19 @@ class EventEngine:
         self._safe_until = -1
         self._next_static = None
 
-    def _drag_steps(self, k: int, n: int) -> int:
-        """Refreshes the held drag if it expired at step k; the steps (<= n) it stays valid for."""
+    def _drag_steps(self, k: int, n: int, x: np.ndarray) -> int:
+        """Refreshes the held drag if it expired at step k; the steps (<= n) it stays valid for.
+
+        x: the ball's plant state now (13).
+        """
         if self._w.ball_held:
             if self._drag_valid_until < 0:
-                self._w.refresh_aero(1)             # the gravity-compensating hold force
+                self._w.refresh_aero(x, 1)          # the gravity-compensating hold force
                 self._drag_valid_until = 1 << 62
             return n
         if k >= self._drag_valid_until:
             steps = min(self._hold_steps, n)
-            self._w.refresh_aero(steps)
+            self._w.refresh_aero(x, steps)
             self._drag_valid_until = k + steps
         return min(n, self._drag_valid_until - k)
 
@@ -82,24 +87,25 @@ class EventEngine:
         k = round(sim.get_context().get_time() / h)
         k_target = math.ceil(t / h - 1e-9)
         while k < k_target:
+            x = self._w.ball_plant_state()
             if self._w.ball_held:
-                self._drag_steps(k, k_target - k)
+                self._drag_steps(k, k_target - k, x)
                 sim.AdvanceTo(k_target * h)
                 k = k_target
                 break
             if k >= self._safe_until:
-                self._safe_until = k + self._safe_steps(k * h)
+                self._safe_until = k + self._safe_steps(k * h, x)
             n = min(self._safe_until - k, k_target - k)
             if n >= 1:
-                n = self._drag_steps(k, n)
+                n = self._drag_steps(k, n, x)
                 k += n
                 sim.AdvanceTo(k * h)
                 continue
-            self._drag_steps(k, 1)
+            self._drag_steps(k, 1, x)
             self._checked_step(k)
             k += 1
 
-    def _safe_steps(self, t: float) -> int:
+    def _safe_steps(self, t: float, x: np.ndarray) -> int:
         """Steps from t guaranteed to contain no impact.
 
         Every gap (table, net, floor, racket) is 1-Lipschitz in the ball's position, so no impact can
@@ -107,25 +113,30 @@ class EventEngine:
         geometrically as a contact nears, then the steps are checked one by one.
         """
         h = self._h
-        state = self._w.ball_state_at_now()
-        # The ball may speed up under gravity while we skip: allow 1 m/s more than it has now, and
-        # never skip longer than gravity needs to add that 1 m/s.
+        p = x[4:7]
+        # The ball may speed up under gravity while we skip: allow 1 m/s more than its (staggered)
+        # plant velocity, which is within h |a| / 2 of the true one, and never skip longer than
+        # gravity needs to add that 1 m/s.
         n_max = int(1.0 / (self._w.config.ball.gravity * h))
-        ball_speed = float(np.linalg.norm(state.v)) + 1.0
-        static_gap = min(self._model.gap(s, state.p)[0] for s in SURFACES)
+        ball_speed = math.sqrt(float(x[10:13] @ x[10:13])) + 1.0
+        static_gap = min(self._model.gap_value(s, p) for s in SURFACES)
         n_static = int((static_gap - _CONTACT_MARGIN) / (ball_speed * h)) if static_gap > 0 else 0
         if n_static < _PREDICT_BELOW:
             # Close to a surface but maybe moving along it (a low bounce, a lob over the net): the
             # reference model's prediction of the next impact, once per ball-state change.
             if self._next_static is None or self._next_static <= t:
+                state = self._w.ball_state_at_now()
                 res = self._predictor.simulate(state, t + _PREDICTION_HORIZON, max_impacts=1)
                 self._next_static = (res.impacts[0].t - h if res.impacts
                                      else t + _PREDICTION_HORIZON)
             n_static = max(n_static, int((self._next_static - t) / h))
-        X_WR = self._w.racket_pose_now()
-        d = float(np.linalg.norm(state.p - X_WR.translation()))
+        d_WR = p - self._w.racket_pose_now().translation()
+        d = math.sqrt(float(d_WR @ d_WR))
         free = d - self._blade.radius - self._r - _CONTACT_MARGIN
         n_racket = int(free / ((ball_speed + self._vmax) * h)) if free > 0 else 0
+        # Which of the two can happen in the very next step (read by _checked_step).
+        self._static_possible = n_static < 1
+        self._racket_possible = n_racket < 1
         return max(0, min(n_static, n_racket, n_max))
 
     def _checked_step(self, k: int) -> None:
@@ -133,31 +144,45 @@ class EventEngine:
         w = self._w
         t0, t1 = k * h, (k + 1) * h
         s0 = w.ball_state_at_now()
-        X0, V0 = w.racket_pose_now(), w.racket_velocity_now()
-        w.simulator.AdvanceTo(t1)
-        X1, V1 = w.racket_pose_now(), w.racket_velocity_now()
-        for V in (V0, V1):
-            if np.linalg.norm(V.translational()) > self._vmax:
-                raise RacketSpeedError(
-                    f"racket speed {np.linalg.norm(V.translational()):.2f} m/s exceeds "
-                    f"EventConfig.max_racket_speed = {self._vmax} m/s; raise the bound")
-        motion = RacketMotion(t0, t1, X0.rotation().matrix(), X0.translation(),
-                              X1.rotation().matrix(), X1.translation(),
-                              V0.translational(), V0.rotational(),
-                              V1.translational(), V1.rotational())
-        state, changed = self._resolve_step(s0, t1, motion)
+        if not self._racket_possible:
+            w.simulator.AdvanceTo(t1)
+            state, changed = self._resolve_step(s0, t1, None)
+        else:
+            X0, V0 = w.racket_pose_now(), w.racket_velocity_now()
+            w.simulator.AdvanceTo(t1)
+            X1, V1 = w.racket_pose_now(), w.racket_velocity_now()
+            for V in (V0, V1):
+                if np.linalg.norm(V.translational()) > self._vmax:
+                    raise RacketSpeedError(
+                        f"racket speed {np.linalg.norm(V.translational()):.2f} m/s exceeds "
+                        f"EventConfig.max_racket_speed = {self._vmax} m/s; raise the bound")
+            motion = RacketMotion(t0, t1, X0.rotation().matrix(), X0.translation(),
+                                  X1.rotation().matrix(), X1.translation(),
+                                  V0.translational(), V0.rotational(),
+                                  V1.translational(), V1.rotational())
+            state, changed = self._resolve_step(s0, t1, motion)
         if changed:
             w.write_ball_state(state)
             self.invalidate()
             w.settle()
 
-    def _resolve_step(self, s0: BallState, t1: float, motion: RacketMotion):
-        """Flies the ball over [s0.t, t1] through every impact; returns (state at t1, any impact)."""
+    def _resolve_step(self, s0: BallState, t1: float, motion: RacketMotion | None):
+        """Flies the ball over [s0.t, t1] through every impact; returns (state at t1, any impact).
+
+        motion is None when the racket cannot be reached in this step; the static surfaces are only
+        searched when one of them can be (both from _safe_steps).
+        """
         state = s0
         changed = False
-        racket_armed = True
+        racket_armed = motion is not None
+        if not self._static_possible and not racket_armed:
+            return s0, False   # nothing reachable: the plant's own step stands
         for _ in range(8):   # a handful of impacts per step at most
-            res = self._model.simulate(state, t1, max_impacts=1)
+            if self._static_possible or changed:
+                res = self._model.simulate(state, t1, max_impacts=1)
+            else:
+                p1, v1 = rk4_step(state.p, state.v, state.w, t1 - state.t, self._w.config.ball)
+                res = FlightResult(BallState(t1, p1, v1, state.w), [], [])
             t_static = res.impacts[0].t if res.impacts else t1
             hit = self._racket_contact(state, t_static, motion) if racket_armed else None
             if hit is not None:

@@ -36,7 +36,7 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 
 from tabletennis.ball.model import BallModel, BallState, Impact
 from tabletennis.errors import ConfigError, TableTennisError
-from tabletennis.world.aero import BallAero, BallStateReadout
+from tabletennis.world.aero import BallAero, HeldBallAero, add_ball_state_readout
 from tabletennis.world.config import ImpactMode, WorldConfig
 from tabletennis.world.events import EventEngine, read_ball_state, write_ball_state
 from tabletennis.world.models import add_scene, collision_geometry_ids
@@ -80,18 +80,20 @@ class World:
         ball_instance = self.handles.ball_body.model_instance()
         self._ball_instance = ball_instance
         # The ball's generalized velocities are [w_WB, v_WB]: its force sits 3 past their start.
-        v_start = self.handles.ball_body.floating_velocities_start_in_v()
-        self.aero = self.builder.AddSystem(
-            BallAero(self.plant.num_velocities(), v_start + 3, config.ball, self._half_step,
-                     sampled=self.event_mode and config.event.drag_hold_steps > 1))
-        self.aero.set_name("ball_aero")
-        self.readout = self.builder.AddSystem(BallStateReadout(config.ball, self._half_step))
-        self.readout.set_name("ball_state_readout")
+        nv = self.plant.num_velocities()
+        f0 = self.handles.ball_body.floating_velocities_start_in_v() + 3
         ball_state = self.plant.get_state_output_port(ball_instance)
-        self.builder.Connect(ball_state, self.aero.get_input_port())
+        if self.event_mode:
+            self.aero = HeldBallAero(self.builder, nv, f0, config.ball, self._half_step)
+        else:
+            self.aero = self.builder.AddSystem(BallAero(nv, f0, config.ball))
+            self.aero.set_name("ball_aero")
+            self.builder.Connect(ball_state, self.aero.get_input_port())
         self.builder.Connect(self.aero.get_output_port(),
                              self.plant.get_applied_generalized_force_input_port())
-        self.builder.Connect(ball_state, self.readout.get_input_port())
+        self._ball_state_port = add_ball_state_readout(
+            self.builder, ball_state, self.aero.get_output_port(), nv, f0, config.ball,
+            self._half_step)
 
         self.visualizer = None
         if meshcat is not None:
@@ -126,7 +128,7 @@ class World:
 
     @property
     def ball_state_output(self):
-        return self.readout.get_output_port()
+        return self._ball_state_port
 
     # Building -------------------------------------------------------------------------------------
     def _configure_contact(self) -> None:
@@ -171,8 +173,8 @@ class World:
             self.simulator.set_monitor(self._monitor)
         root = self.simulator.get_mutable_context()
         self.plant_context = self.plant.GetMyMutableContextFromRoot(root)
-        self._aero_context = self.aero.GetMyMutableContextFromRoot(root)
-        self._readout_context = self.readout.GetMyMutableContextFromRoot(root)
+        aero_system = self.aero.source if self.event_mode else self.aero
+        self._aero_context = aero_system.GetMyMutableContextFromRoot(root)
         self._engine = EventEngine(self) if self.event_mode else None
         self.park_ball()
         self.simulator.Initialize()
@@ -194,8 +196,8 @@ class World:
 
     def _set_held(self, held: bool) -> None:
         self.ball_held = held
-        self.aero.set_hold(self._aero_context, held)
-        self.readout.set_hold(self._readout_context, held)
+        if not self.event_mode:
+            self.aero.set_hold(self._aero_context, held)
         if self._engine is not None:
             self._engine.invalidate()
 
@@ -250,9 +252,14 @@ class World:
         self.write_ball_state(BallState.make(self.time, p, np.zeros(3)))
 
     # Racket and arm -------------------------------------------------------------------------------
-    def refresh_aero(self, steps: int) -> None:
-        """Event mode: recomputes the held drag for the next `steps` plant steps (see BallAero)."""
-        self.aero.refresh(self._aero_context, steps)
+    def ball_plant_state(self) -> np.ndarray:
+        """The ball's raw plant state (13): [q (qw qx qy qz x y z), v (w_WB, v_WB, staggered)]."""
+        return self.plant.GetPositionsAndVelocities(self.plant_context, self._ball_instance)
+
+    def refresh_aero(self, x: np.ndarray, steps: int) -> None:
+        """Event mode: sets the held drag for the next `steps` plant steps from the ball's plant
+        state x (see HeldBallAero)."""
+        self.aero.refresh(self._aero_context, x, self.ball_held, steps)
 
     def racket_pose_now(self):
         return self.handles.racket_frame.CalcPoseInWorld(self.plant_context)
