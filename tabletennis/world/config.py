@@ -38,7 +38,9 @@ class CompliantConfig:
 
     Defaults from drake-notes.md: stiffness 5.4e4 N/m on every geometry (2.7e4 combined, ~0.7 mm
     penetration for this ball); Hunt-Crossley dissipation chosen so that e = 0.92 for a 2.4 m/s drop on
-    the table and e = 0.78 at 3 m/s on the racket; friction 0.1875 for the 0.73 tangential ratio.
+    the table and e = 0.78 at 3 m/s on the racket; friction 0.1875 for the 0.73 tangential ratio at a
+    35-degree bounce. Hunt-Crossley restitution falls with impact speed: the racket holds 0.78 +- 0.03
+    only from about 2.4 to 3.6 m/s (0.58 at 8 m/s), the table 0.92 +- 0.02 from about 1.8 to 2.9 m/s.
     Combination rules (Drake): k = k1 k2 / (k1 + k2), d = (k2 d1 + k1 d2) / (k1 + k2).
     """
 
@@ -50,7 +52,9 @@ class CompliantConfig:
     stiction_tolerance: float = 1e-2
     ball: ContactMaterial = field(default_factory=lambda: ContactMaterial(5.4e4, 0.0, 0.1875))
     table: ContactMaterial = field(default_factory=lambda: ContactMaterial(5.4e4, 0.1065, 0.1875))
-    racket: ContactMaterial = field(default_factory=lambda: ContactMaterial(5.4e4, 0.2795, 0.1875))
+    # 0.24 (not the prototype's 0.2795): the blade here sits on the controlled arm, which gives a
+    # little; measured e = 0.779 at 3 m/s (benchmarks/contact_coefficients.py).
+    racket: ContactMaterial = field(default_factory=lambda: ContactMaterial(5.4e4, 0.24, 0.1875))
     net: ContactMaterial = field(default_factory=lambda: ContactMaterial(5.4e4, 20.0, 0.3))
     floor: ContactMaterial = field(default_factory=lambda: ContactMaterial(5.4e4, 0.3, 0.3))
 

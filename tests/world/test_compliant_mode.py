@@ -2,63 +2,35 @@
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
-from tabletennis.ball.flight import fly
-from tabletennis.ball.model import BallState
+from tabletennis.world.calibration import racket_restitution, table_bounce
 from tabletennis.world.config import ImpactMode, WorldConfig
 
-from .conftest import free_arm_world, held_arm_world
-
 CFG = WorldConfig(mode=ImpactMode.COMPLIANT)
-SCENE = CFG.scene
-
-
-def _first(world, surface):
-    found = [i for i in world.impacts if i.surface == surface]
-    assert found, f"no {surface} impact among {[i.surface for i in world.impacts]}"
-    return found[0]
-
-
-def _table_bounce(v_contact):
-    """Launches the ball so that it meets the table with velocity v_contact; returns the impact."""
-    world = free_arm_world(CFG)
-    p_contact = np.array([0.0, -1.0, SCENE.table_top_z + CFG.ball.radius])
-    p0, v0 = fly(p_contact, np.asarray(v_contact, float), np.zeros(3), -0.15, CFG.ball, 1e-4)
-    world.schedule_launch(BallState.make(0.0, p0, v0))
-    world.advance_to(0.2)
-    return _first(world, "table")
 
 
 def test_vertical_table_restitution_at_a_drop_of_2_4_m_s():
-    imp = _table_bounce([0.0, 0.0, -2.4])
-    e = -imp.v_after[2] / imp.v_before[2]
-    assert e == pytest.approx(0.92, abs=0.02)
+    assert table_bounce(CFG, [0.0, 0.0, -2.4]).normal == pytest.approx(0.92, abs=0.02)
 
 
 def test_tangential_ratio_at_a_typical_serve_bounce():
     # A served ball meets the table at about 4 m/s along it and 3 m/s down (35-40 degrees).
-    imp = _table_bounce([0.0, 4.0, -3.0])
-    assert imp.v_after[1] / imp.v_before[1] == pytest.approx(0.73, abs=0.05)
-    assert -imp.v_after[2] / imp.v_before[2] == pytest.approx(0.92, abs=0.03)
-
-
-def _racket_restitution(speed):
-    world = held_arm_world(CFG)
-    world.advance_to(0.1)
-    X = world.racket_pose_now()
-    n = X.rotation().matrix()[:, 2]
-    p_aim = X.translation() + n * (CFG.ball.radius + 0.5 * world.blade.thickness)
-    p0, v0 = fly(p_aim, -speed * n, np.zeros(3), -0.02, CFG.ball, 1e-4)
-    world.schedule_launch(BallState.make(0.12, p0, v0))
-    world.advance_to(0.16)
-    imp = _first(world, "racket")
-    return -((imp.v_after - imp.v_surface) @ imp.n) / ((imp.v_before - imp.v_surface) @ imp.n)
+    c = table_bounce(CFG, [0.0, 4.0, -3.0])
+    assert c.tangential == pytest.approx(0.73, abs=0.05)
+    assert c.normal == pytest.approx(0.92, abs=0.03)
 
 
 def test_racket_restitution_at_3_m_s_and_where_compliant_contact_cannot_hold_it():
-    assert _racket_restitution(3.0) == pytest.approx(0.78, abs=0.03)
+    assert racket_restitution(CFG, 3.0).normal == pytest.approx(0.78, abs=0.03)
     # Hunt-Crossley dissipation grows with speed: at 8 m/s the compliant racket is far too soft.
     # This is why event mode is the default for batch work.
-    assert _racket_restitution(8.0) < 0.70
+    assert racket_restitution(CFG, 8.0).normal < 0.70
+
+
+def test_event_mode_holds_the_coefficients_at_every_speed():
+    cfg = WorldConfig()
+    for speed in (2.0, 8.0, 20.0):
+        assert racket_restitution(cfg, speed).normal == pytest.approx(0.78, abs=1e-9)
+    c = table_bounce(cfg, [0.0, 4.0, -3.0])
+    assert (c.normal, c.tangential) == (pytest.approx(0.92, abs=1e-9), pytest.approx(0.73, abs=1e-9))
