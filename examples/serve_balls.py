@@ -29,6 +29,21 @@ from tabletennis.world.world import World
 AFTER_LAST = 1.2   # s simulated after the last ball crosses the robot's end
 
 
+def build(config: WorldConfig, meshcat: Meshcat | None = None) -> World:
+    """The closed loop: the world, and the controller holding the arm at READY."""
+    world = World(config, meshcat=meshcat)
+    ctrl = add_arm_controller(world.builder, world)
+    hold = world.builder.AddSystem(ConstantVectorSource(np.concatenate([READY, np.zeros(7)])))
+    hold.set_name("ready_posture")
+    zero = world.builder.AddSystem(ConstantVectorSource(np.zeros(7)))
+    zero.set_name("zero_acceleration")
+    world.builder.Connect(hold.get_output_port(), ctrl.desired_state_input)
+    world.builder.Connect(zero.get_output_port(), ctrl.desired_acceleration_input)
+    world.finalize()
+    world.set_arm_state(READY)
+    return world
+
+
 def run(*, serves: int = 6, mode: str = "event", seed: int = 0, out: Path | None = None,
         verbose: bool = True) -> dict:
     """Simulates `serves` serves; returns a summary dict (and writes the recording to `out`)."""
@@ -36,14 +51,7 @@ def run(*, serves: int = 6, mode: str = "event", seed: int = 0, out: Path | None
         raise ValueError(f"serves must be at least 1, got {serves}")
     config = WorldConfig(mode=ImpactMode(mode))
     meshcat = Meshcat() if out is not None else None
-    world = World(config, meshcat=meshcat)
-    ctrl = add_arm_controller(world.builder, world)
-    hold = world.builder.AddSystem(ConstantVectorSource(np.concatenate([READY, np.zeros(7)])))
-    zero = world.builder.AddSystem(ConstantVectorSource(np.zeros(7)))
-    world.builder.Connect(hold.get_output_port(), ctrl.desired_state_input)
-    world.builder.Connect(zero.get_output_port(), ctrl.desired_acceleration_input)
-    world.finalize()
-    world.set_arm_state(READY)
+    world = build(config, meshcat)
 
     launcher = Launcher(LauncherConfig(seed=seed), scene=config.scene, ball=config.ball,
                         impacts=config.impacts)
