@@ -21,11 +21,10 @@ import time
 
 import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
-from pydrake.systems.primitives import Demultiplexer, TrajectorySource
 
 from tabletennis.ball.flight import fly
 from tabletennis.ball.model import BallState
-from tabletennis.control.controller import add_arm_controller
+from tabletennis.control.controller import add_arm_controller, track_trajectory
 from tabletennis.control.postures import READY
 from tabletennis.world.config import ImpactMode, WorldConfig
 from tabletennis.world.world import World
@@ -62,12 +61,7 @@ def stroke_trajectory(strokes: int) -> tuple[PiecewisePolynomial, list[float]]:
 
 def build_world(mode: ImpactMode, traj: PiecewisePolynomial) -> World:
     world = World(WorldConfig(mode=mode))
-    ctrl = add_arm_controller(world.builder, world)
-    source = world.builder.AddSystem(TrajectorySource(traj, output_derivative_order=2))
-    demux = world.builder.AddSystem(Demultiplexer([14, 7]))
-    world.builder.Connect(source.get_output_port(), demux.get_input_port())
-    world.builder.Connect(demux.get_output_port(0), ctrl.desired_state_input)
-    world.builder.Connect(demux.get_output_port(1), ctrl.desired_acceleration_input)
+    track_trajectory(world.builder, add_arm_controller(world.builder, world), traj)
     world.finalize()
     world.set_arm_state(Q_READY)
     return world

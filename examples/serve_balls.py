@@ -17,10 +17,9 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import Meshcat
-from pydrake.systems.primitives import ConstantVectorSource
 
 from tabletennis.ball.model import BallModel, BallState, PlaneCrossing
-from tabletennis.control.controller import add_arm_controller
+from tabletennis.control.controller import add_arm_controller, hold_posture
 from tabletennis.control.postures import READY
 from tabletennis.world.config import ImpactMode, WorldConfig
 from tabletennis.world.launcher import Launcher, LauncherConfig
@@ -32,13 +31,7 @@ AFTER_LAST = 1.2   # s simulated after the last ball crosses the robot's end
 def build(config: WorldConfig, meshcat: Meshcat | None = None) -> World:
     """The closed loop: the world, and the controller holding the arm at READY."""
     world = World(config, meshcat=meshcat)
-    ctrl = add_arm_controller(world.builder, world)
-    hold = world.builder.AddSystem(ConstantVectorSource(np.concatenate([READY, np.zeros(7)])))
-    hold.set_name("ready_posture")
-    zero = world.builder.AddSystem(ConstantVectorSource(np.zeros(7)))
-    zero.set_name("zero_acceleration")
-    world.builder.Connect(hold.get_output_port(), ctrl.desired_state_input)
-    world.builder.Connect(zero.get_output_port(), ctrl.desired_acceleration_input)
+    hold_posture(world.builder, add_arm_controller(world.builder, world), READY)
     world.finalize()
     world.set_arm_state(READY)
     return world

@@ -22,7 +22,9 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Adder, Gain, MatrixGain, Saturation
+from pydrake.systems.primitives import (Adder, ConstantVectorSource, Demultiplexer, Gain,
+                                        MatrixGain, Saturation, TrajectorySource)
+from pydrake.trajectories import Trajectory
 
 from tabletennis.config import require_nonnegative
 from tabletennis.errors import ConfigError
@@ -130,3 +132,32 @@ def add_arm_controller(builder: DiagramBuilder, world, config: ControllerConfig 
     builder.Connect(world.arm_state_output, controller.GetInputPort("estimated_state"))
     builder.Connect(controller.GetOutputPort("torque"), world.arm_actuation_input)
     return ArmController(controller, control_plant, limits)
+
+
+def hold_posture(builder: DiagramBuilder, ctrl: ArmController, q: np.ndarray) -> None:
+    """Wires constant references so that the controller holds the arm at posture q (7)."""
+    q = np.asarray(q, dtype=float)
+    if q.shape != (7,):
+        raise ConfigError(f"a posture needs 7 joint angles, got shape {q.shape}")
+    hold = builder.AddSystem(ConstantVectorSource(np.concatenate([q, np.zeros(7)])))
+    hold.set_name("held_posture")
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(7)))
+    zero.set_name("zero_acceleration")
+    builder.Connect(hold.get_output_port(), ctrl.desired_state_input)
+    builder.Connect(zero.get_output_port(), ctrl.desired_acceleration_input)
+
+
+def track_trajectory(builder: DiagramBuilder, ctrl: ArmController,
+                     trajectory: Trajectory) -> TrajectorySource:
+    """Wires a joint trajectory (7 rows, twice differentiable) as the controller's reference."""
+    if trajectory.rows() != 7 or trajectory.cols() != 1:
+        raise ConfigError(f"a joint trajectory needs 7 x 1 values, got "
+                          f"{trajectory.rows()} x {trajectory.cols()}")
+    source = builder.AddSystem(TrajectorySource(trajectory, output_derivative_order=2))
+    source.set_name("joint_trajectory")
+    split = builder.AddSystem(Demultiplexer([14, 7]))
+    split.set_name("joint_trajectory_split")
+    builder.Connect(source.get_output_port(), split.get_input_port())
+    builder.Connect(split.get_output_port(0), ctrl.desired_state_input)
+    builder.Connect(split.get_output_port(1), ctrl.desired_acceleration_input)
+    return source

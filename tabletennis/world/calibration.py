@@ -1,4 +1,5 @@
-"""Measure the world's impact coefficients from its own impact records, in either mode.
+"""Measure the world's impact coefficients from its own impact records, in either mode; and the two
+small worlds that does it in (arm free or held), which the tests use too.
 
 Used by the tests that hold each mode to the thesis's coefficients and by
 benchmarks/contact_coefficients.py, which maps where compliant contact holds them.
@@ -13,7 +14,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from tabletennis.ball.flight import fly
 from tabletennis.ball.model import BallState, Impact
-from tabletennis.control.controller import add_arm_controller
+from tabletennis.control.controller import add_arm_controller, hold_posture
 from tabletennis.control.postures import READY
 from tabletennis.errors import TableTennisError
 from tabletennis.world.config import WorldConfig
@@ -51,13 +52,29 @@ def _first(world: World, surface: str) -> Impact:
     raise TableTennisError(f"no {surface} impact among {[i.surface for i in world.impacts]}")
 
 
-def table_bounce(config: WorldConfig, v_contact) -> Coefficients:
-    """Launches the ball so that it meets the table at (0, -1) m with velocity v_contact."""
+def free_arm_world(config: WorldConfig, q0=READY, v0=None) -> World:
+    """A finalized world whose arm gets zero torque: it moves under gravity from (q0, v0)."""
     world = World(config)
     zero = world.builder.AddSystem(ConstantVectorSource(np.zeros(7)))
+    zero.set_name("zero_torque")
     world.builder.Connect(zero.get_output_port(), world.arm_actuation_input)
     world.finalize()
-    world.set_arm_state(ARM_ASIDE)
+    world.set_arm_state(q0, v0)
+    return world
+
+
+def held_arm_world(config: WorldConfig, q=READY) -> World:
+    """A finalized world whose arm the inverse-dynamics controller holds at posture q."""
+    world = World(config)
+    hold_posture(world.builder, add_arm_controller(world.builder, world), q)
+    world.finalize()
+    world.set_arm_state(q)
+    return world
+
+
+def table_bounce(config: WorldConfig, v_contact) -> Coefficients:
+    """Launches the ball so that it meets the table at (0, -1) m with velocity v_contact."""
+    world = free_arm_world(config, ARM_ASIDE)
     p_contact = np.array([0.0, -1.0, config.scene.table_top_z + config.ball.radius])
     p0, v0 = fly(p_contact, np.asarray(v_contact, float), np.zeros(3), -0.15, config.ball, 1e-4)
     world.schedule_launch(BallState.make(0.0, p0, v0))
@@ -67,14 +84,7 @@ def table_bounce(config: WorldConfig, v_contact) -> Coefficients:
 
 def racket_restitution(config: WorldConfig, speed: float) -> Coefficients:
     """Fires the ball at `speed` along the normal onto the blade of the arm held at READY."""
-    world = World(config)
-    ctrl = add_arm_controller(world.builder, world)
-    hold = world.builder.AddSystem(ConstantVectorSource(np.concatenate([READY, np.zeros(7)])))
-    zero = world.builder.AddSystem(ConstantVectorSource(np.zeros(7)))
-    world.builder.Connect(hold.get_output_port(), ctrl.desired_state_input)
-    world.builder.Connect(zero.get_output_port(), ctrl.desired_acceleration_input)
-    world.finalize()
-    world.set_arm_state(READY)
+    world = held_arm_world(config, READY)
     world.advance_to(0.1)
     X = world.racket_pose_now()
     n = X.rotation().matrix()[:, 2]

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pydrake.systems.primitives import ConstantVectorSource
 
 from tabletennis.control.controller import (ControllerConfig, add_arm_controller,
-                                            make_inverse_dynamics_controller)
+                                            make_inverse_dynamics_controller, track_trajectory)
 from tabletennis.control.postures import READY
 from tabletennis.errors import ConfigError
 from tabletennis.world.config import WorldConfig
@@ -60,17 +59,12 @@ def test_torques_are_clamped_to_the_effort_limits(world_with_controller):
 def test_the_world_arm_holds_its_posture_and_tracks_a_swing():
     world = World(WorldConfig())
     ctrl = add_arm_controller(world.builder, world)
-    from pydrake.systems.primitives import Demultiplexer, TrajectorySource
     from pydrake.trajectories import PiecewisePolynomial
     q_swing = READY + np.array([0.3, 0.2, -0.2, -0.3, 0.2, 0.2, 0.0])
     traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
         [0.0, 0.3, 0.8, 1.2], np.array([READY, READY, q_swing, q_swing]).T,
         np.zeros(7), np.zeros(7))
-    src = world.builder.AddSystem(TrajectorySource(traj, output_derivative_order=2))
-    demux = world.builder.AddSystem(Demultiplexer([14, 7]))
-    world.builder.Connect(src.get_output_port(), demux.get_input_port())
-    world.builder.Connect(demux.get_output_port(0), ctrl.desired_state_input)
-    world.builder.Connect(demux.get_output_port(1), ctrl.desired_acceleration_input)
+    track_trajectory(world.builder, ctrl, traj)
     world.finalize()
     world.set_arm_state(READY)
     worst = 0.0

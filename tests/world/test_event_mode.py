@@ -135,7 +135,7 @@ def test_no_racket_hit_is_missed_at_any_speed(rng):
 
 def test_racket_impulse_on_the_arm_conserves_momentum_along_the_normal():
     cfg = WorldConfig(event=EventConfig(racket_impulse_on_arm=True))
-    world = held_arm_world(cfg)
+    world = held_arm_world(cfg, Q_READY)
     world.advance_to(0.1)
     X = world.racket_pose_now()
     n = X.rotation().matrix()[:, 2]
@@ -151,7 +151,7 @@ def test_racket_impulse_on_the_arm_conserves_momentum_along_the_normal():
 
 
 def test_parked_ball_stays_put_and_a_held_arm_keeps_its_posture():
-    world = held_arm_world(WorldConfig())
+    world = held_arm_world(WorldConfig(), Q_READY)
     world.advance_to(1.0)
     s = world.ball_state_at_now()
     np.testing.assert_allclose(s.p, WorldConfig().park_position, atol=1e-9)
