@@ -23,7 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tabletennis.config import require_positive, require_nonnegative
+from tabletennis.config import require_nonnegative, require_positive
+from tabletennis.errors import ConfigError
 
 #: Rotation of the WAM base frame B in the world frame W (columns are B's axes in W).
 R_WB = np.array([[0.0, -1.0, 0.0],
@@ -107,3 +108,32 @@ class SceneConfig:
 
     def on_opponent_half(self, p_W: np.ndarray, margin: float = 0.0) -> bool:
         return self.on_table(p_W, margin) and p_W[1] <= self.y_net - margin
+
+
+@dataclass(frozen=True)
+class HittingPlaneConfig:
+    """The robot's virtual hitting plane y = y (thesis section 2.3.1, Fig. 2.3): where the predictor
+    says the ball will cross and the planner meets it. Units: metres, world frame.
+
+    y: the plane's position, between the robot's base (y = 0) and the robot-side end line
+        (SceneConfig.y_robot_end = -0.30): -0.15 puts it 15 cm behind the end line, inside the arm's
+        reach with the arm clear of the table (the READY posture's racket is at y = -0.07).
+    x_range, z_range: the part of the plane the planner accepts (the thesis's hitting plane was 1.8 m
+        long, section 2.4.1; z is measured in the world frame, the table top is at -0.90).
+    """
+
+    y: float = -0.15
+    x_range: tuple[float, float] = (-0.9, 0.9)
+    z_range: tuple[float, float] = (-0.85, -0.15)
+
+    def __post_init__(self) -> None:
+        for name, (lo, hi) in (("x_range", self.x_range), ("z_range", self.z_range)):
+            if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+                raise ConfigError(f"HittingPlaneConfig.{name} must be (min, max) with min < max, "
+                                  f"got {(lo, hi)!r}")
+        if not np.isfinite(self.y):
+            raise ConfigError(f"HittingPlaneConfig.y must be finite, got {self.y!r}")
+
+    def contains(self, p_W: np.ndarray) -> bool:
+        return (self.x_range[0] <= p_W[0] <= self.x_range[1]
+                and self.z_range[0] <= p_W[2] <= self.z_range[1])
