@@ -44,6 +44,9 @@ def run(*, serves: int = 6, mode: str = "event", seed: int = 0, out: Path | None
         raise ValueError(f"serves must be at least 1, got {serves}")
     config = WorldConfig(mode=ImpactMode(mode))
     meshcat = Meshcat() if out is not None else None
+    if meshcat is not None:
+        # From beside and behind the robot, looking down the table towards the launcher.
+        meshcat.SetCameraPose(np.array([2.2, 1.4, 0.4]), np.array([0.0, -1.2, -0.9]))
     world = build(config, meshcat)
 
     launcher = Launcher(LauncherConfig(seed=seed), scene=config.scene, ball=config.ball,
