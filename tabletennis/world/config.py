@@ -75,6 +75,11 @@ class EventConfig:
     time_step: the discrete plant's step (1-2 ms; drake-notes.md measured 25-47x real time at 2 ms).
     racket_impulse_on_arm: also apply the ball's impulse to the arm (M^-1 J^T P), and share the
         impulse with the racket's effective mass along its normal (about 0.25 kg, drake-notes.md).
+    max_racket_acceleration: an upper bound [m/s^2] of how fast the speed of the blade's fastest
+        point (centre speed + |w| (radius + ball radius)) grows; with the speed now it bounds the
+        racket's reach over a skip more tightly than max_racket_speed alone. The thesis's arm reached
+        234.6 m/s^2 (section 2.4.1); the engine checks the bound at every skip's end and raises if the
+        racket beat it.
     max_racket_speed: an upper bound of the racket's speed [m/s] used to skip the racket check on
         steps where no hit is possible; the world verifies the bound every step it looks and raises if
         the racket moves faster.
@@ -86,13 +91,15 @@ class EventConfig:
     drag_hold_steps: int = 5
     racket_impulse_on_arm: bool = False
     max_racket_speed: float = 20.0
+    max_racket_acceleration: float = 1000.0
     # Both are solved by SAP, which enforces joint and effort limits; "lagged" was 1.7x faster for
     # the actuated arm (24x against 14x real time, arm held by the controller, 2 ms).
     discrete_contact_approximation: str = "lagged"
 
     def __post_init__(self) -> None:
         require_positive("EventConfig", time_step=self.time_step,
-                         max_racket_speed=self.max_racket_speed)
+                         max_racket_speed=self.max_racket_speed,
+                         max_racket_acceleration=self.max_racket_acceleration)
         if not 1 <= self.drag_hold_steps <= 50:
             raise ConfigError(f"EventConfig.drag_hold_steps must lie in [1, 50], got "
                               f"{self.drag_hold_steps!r}")

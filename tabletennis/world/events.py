@@ -3,8 +3,8 @@
 The ball has no contact in the plant; the plant integrates its flight (drag from `BallAero`, half-step
 staggered, so second order). Between plant steps this engine:
   1. skips ahead over steps in which no impact can happen: no surface can be reached sooner than its
-     gap over the ball's speed, nor the racket sooner than (distance - blade radius - ball radius) /
-     (|v_ball| + max_racket_speed);
+     gap over the ball's speed, nor the racket before it has closed (distance - blade radius - ball
+     radius) at its present speed and bounded acceleration (both checked);
   2. on every other step, records the ball and racket states at the step's start, lets the plant take
      the step, then re-flies the ball over the step with the reference model against the static
      surfaces and against the racket moving between its start and end poses (`RacketMotion`); the
@@ -49,6 +49,8 @@ class EventEngine:
         self._blade: BladeGeometry = world.blade
         self._r = cfg.ball.radius
         self._vmax = cfg.event.max_racket_speed
+        self._amax = cfg.event.max_racket_acceleration
+        self._last_racket: tuple[float, float] | None = None   # (t, reach speed) at the last skip
         self._impulse_on_arm = cfg.event.racket_impulse_on_arm
         self._hold_steps = cfg.event.drag_hold_steps
         self._drag_valid_until = -1                # step index at which the held drag expires
@@ -133,11 +135,35 @@ class EventEngine:
         d_WR = p - self._w.racket_pose_now().translation()
         d = math.sqrt(float(d_WR @ d_WR))
         free = d - self._blade.radius - self._r - _CONTACT_MARGIN
-        n_racket = int(free / ((ball_speed + self._vmax) * h)) if free > 0 else 0
+        n_racket = self._racket_free_steps(t, free, ball_speed) if free > 0 else 0
         # Which of the two can happen in the very next step (read by _checked_step).
         self._static_possible = n_static < 1
         self._racket_possible = n_racket < 1
         return max(0, min(n_static, n_racket, n_max))
+
+    def _racket_free_steps(self, t: float, free: float, ball_speed: float) -> int:
+        """Steps before the racket can close the distance `free` to the ball.
+
+        The blade's fastest point moves at most at u(t) = |v_centre| + |w| (R + r) now and
+        u(t) + a_max s a time s later (and never faster than max_racket_speed), so it cannot close
+        more than (ball_speed + u) s + a_max s^2 / 2 in s seconds.
+        """
+        V = self._w.racket_velocity_now()
+        u = (float(np.linalg.norm(V.translational()))
+             + float(np.linalg.norm(V.rotational())) * (self._blade.radius + self._r))
+        if self._last_racket is not None and t > self._last_racket[0]:
+            t_prev, u_prev = self._last_racket
+            if u > min(self._vmax, u_prev + self._amax * (t - t_prev)) + 1e-9:
+                raise RacketSpeedError(
+                    f"the racket's reach speed rose from {u_prev:.2f} to {u:.2f} m/s in "
+                    f"{t - t_prev:.4f} s, beyond EventConfig.max_racket_acceleration = "
+                    f"{self._amax} m/s^2 (or max_racket_speed = {self._vmax} m/s); raise the bound")
+        self._last_racket = (t, u)
+        h = self._h
+        b = ball_speed + u
+        s_accel = (math.sqrt(b * b + 2.0 * self._amax * free) - b) / self._amax
+        s_speed = free / (ball_speed + self._vmax)
+        return int(max(s_accel, s_speed) / h)
 
     def _checked_step(self, k: int) -> None:
         h = self._h
