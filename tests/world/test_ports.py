@@ -50,3 +50,21 @@ def test_bad_world_configs_name_the_value():
         EventConfig(discrete_contact_approximation="tamsi")
     with pytest.raises(ConfigError, match="drag_hold_steps"):
         EventConfig(drag_hold_steps=0)
+
+
+def test_world_config_loads_from_yaml(tmp_path):
+    from tabletennis.config import load_yaml, to_dict
+    path = tmp_path / "world.yaml"
+    path.write_text("mode: compliant\n"
+                    "scene: {table_gap: 0.5}\n"
+                    "ball: {magnus: true}\n"
+                    "impacts: {law: rigid_sphere, table: {normal_restitution: 0.9,"
+                    " tangential_factor: 0.7, friction: 0.2}}\n"
+                    "event: {time_step: 0.001}\n")
+    cfg = load_yaml(WorldConfig, path)
+    assert cfg.mode is ImpactMode.COMPLIANT and cfg.scene.y_robot_end == -0.5
+    assert cfg.ball.magnus and cfg.impacts.table.normal_restitution == 0.9
+    assert from_dict(WorldConfig, to_dict(cfg)) == cfg
+    path.write_text("scene: {table_gap: -1}\n")
+    with pytest.raises(ConfigError, match="table_gap"):
+        load_yaml(WorldConfig, path)
