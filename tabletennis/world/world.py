@@ -18,6 +18,8 @@ The impact mode (`WorldConfig.mode`) is the one switch between the two physics:
     locates each impact inside its step and applies the reference impact law at that instant.
   * COMPLIANT: continuous plant with Drake's point contact between the ball and every surface,
     integrated by an error-controlled Runge-Kutta scheme; a monitor records the impacts it sees.
+In both, the ball waits parked (gravity-compensated) until its launch, and once it has bounced on the
+floor it is out of play and laid to rest where it landed.
 """
 
 from __future__ import annotations
