@@ -1,0 +1,209 @@
+"""The virtual hitting point solver (thesis section 2.3.3): outgoing ball velocity o, racket normal
+n_rd (Eq. 2.2) and racket velocity (Eq. 2.3). Pure numpy / scipy.
+
+1. `ballistic_outgoing_velocity`: the thesis's nonlinear system, the ball from x_hp with velocity o
+   under gravity and the thesis's constant-speed drag approximation,
+       p(t) = x_hp + o t - 0.5 (C |o| o + g e_z) t^2,
+   must cross the net's plane y = y_net at height z_net (t_net) and reach the landing point (ball
+   centre one radius above the target on the table) at t_tab: 5 equations in (o, t_net, t_tab), solved
+   by scipy's MINPACK hybrid Powell method (Newton with a dogleg trust region: the globally convergent
+   modification of Dennis and Schnabel the thesis names).
+2. `refine_by_shooting`: Newton / Broyden on o with the full reference ball model (BallModel: drag by
+   RK4, no approximation), residual = (landing x, landing y, height at the net's plane) - wanted, until
+   within `HitConfig.tolerance`; then one validating flight with the table and net as surfaces checks that
+   the ball clears the net and that its first impact is the table at the target.
+3. n_rd = (o - i) / |o - i| and the racket speed along n_rd from Eq. 2.3 (`racket_speed_for_rebound`
+   with e_R of ImpactConfig.racket): v_WRacket = speed n_rd. With the thesis's racket law (tangential
+   factor 1) this racket velocity turns i into o exactly.
+
+No solution (unreachable target, the ball would hit the net, non-convergence): `NoHitSolution`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import root
+
+from tabletennis.ball.impact import racket_speed_for_rebound
+from tabletennis.ball.model import BallModel, BallState, PlaneCrossing
+from tabletennis.config import require_positive
+from tabletennis.errors import TableTennisError
+from tabletennis.planning.strategy import Target
+
+
+class NoHitSolution(TableTennisError):
+    """No outgoing velocity returns the ball to the target over the net at the wanted height."""
+
+
+@dataclass(frozen=True)
+class HitConfig:
+    """Solver settings. tolerance [m]: landing and net-height error allowed after shooting (the issue's
+    goal is 1 cm; we stop at 2 mm). max_iterations: shooting iterations. max_flight [s]: longest
+    return flight considered. fd_step [m/s]: finite-difference step of the shooting Jacobian."""
+
+    tolerance: float = 0.002
+    max_iterations: int = 12
+    max_flight: float = 2.0
+    fd_step: float = 1e-3
+
+    def __post_init__(self) -> None:
+        require_positive("HitConfig", tolerance=self.tolerance, max_iterations=self.max_iterations,
+                         max_flight=self.max_flight, fd_step=self.fd_step)
+
+
+@dataclass(frozen=True)
+class HitSolution:
+    """The planned hit. Vectors in W, SI units."""
+
+    p_WHit: np.ndarray         # x_hp
+    v_WIn: np.ndarray          # i
+    v_WOut: np.ndarray         # o, refined with the full ball model
+    n_WRacket: np.ndarray      # n_rd (Eq. 2.2)
+    racket_speed: float        # along n_rd (Eq. 2.3)
+    p_WLand: np.ndarray        # where the full model lands the ball (centre)
+    z_net_flown: float         # the full model's centre height over the net's plane
+    landing_error: float       # |landing (x, y) - target (x, y)| [m]
+    net_error: float           # |z_net_flown - z_net| [m]
+    iterations: int
+
+    @property
+    def v_WRacket(self) -> np.ndarray:
+        return self.racket_speed * self.n_WRacket
+
+
+def _ballistic(p0, o, t, C, g):
+    return p0 + o * t - 0.5 * (C * np.linalg.norm(o) * o + np.array([0.0, 0.0, g])) * t * t
+
+
+def ballistic_outgoing_velocity(p_WHit, p_WLand, z_net: float, y_net: float, model: BallModel
+                                ) -> tuple[np.ndarray, float, float]:
+    """(o, t_net, t_tab) of the thesis's equations (module docstring, step 1).
+
+    p_WLand: the ball centre's landing point (the target raised by one radius).
+    """
+    p0 = np.asarray(p_WHit, dtype=float)
+    p_land = np.asarray(p_WLand, dtype=float)
+    C, g = model.ball.drag_C, model.ball.gravity
+    d = p_land - p0
+    if not (d[1] < 0 and y_net < p0[1] and p_land[1] < y_net):
+        raise NoHitSolution(f"the landing point {p_land} is not beyond the net (y_net={y_net}) "
+                            f"seen from the hitting point {p0}")
+    t_tab0 = float(np.linalg.norm(d)) / 6.0
+    o0 = d / t_tab0 + 0.5 * np.array([0.0, 0.0, g]) * t_tab0
+    t_net0 = t_tab0 * (y_net - p0[1]) / d[1]
+
+    def residual(u):
+        o, t_net, t_tab = u[:3], u[3], u[4]
+        pn = _ballistic(p0, o, t_net, C, g)
+        pt = _ballistic(p0, o, t_tab, C, g)
+        return np.array([pn[1] - y_net, pn[2] - z_net, *(pt - p_land)])
+
+    sol = root(residual, np.r_[o0, t_net0, t_tab0], method="hybr")
+    o, t_net, t_tab = sol.x[:3], float(sol.x[3]), float(sol.x[4])
+    if not (sol.success and np.max(np.abs(residual(sol.x))) < 1e-6 and 0 < t_net < t_tab):
+        raise NoHitSolution(f"the ballistic system has no solution for the hitting point {p0}, "
+                            f"landing {p_land}, z_net {z_net}: {sol.message}")
+    return o, t_net, t_tab
+
+
+def _shoot(model: BallModel, p0, o, y_net: float, z_land: float, t_max: float):
+    """(landing centre, z at the net's plane) of the full model's drag flight, no surfaces."""
+    res = model.simulate(BallState.make(0.0, p0, o), t_max, surfaces=(),
+                         planes=(PlaneCrossing("net", 1, y_net), PlaneCrossing("land", 2, z_land)),
+                         stop_on=("land",))
+    net = [c for c in res.crossings if c.name == "net"]
+    if res.stopped_by != "land" or not net:
+        return None
+    return res.final.p, float(net[0].p[2])
+
+
+def refine_by_shooting(p_WHit, o0, target: Target, model: BallModel,
+                       config: HitConfig | None = None) -> tuple[np.ndarray, int]:
+    """o such that the full model's flight lands at the target and crosses the net at z_net."""
+    config = config or HitConfig()
+    scene = model.scene
+    p0 = np.asarray(p_WHit, dtype=float)
+    z_land = scene.table_top_z + model.ball.radius
+    wanted = np.array([target.p_WTarget[0], target.p_WTarget[1], target.z_net])
+
+    def residual(o):
+        shot = _shoot(model, p0, o, scene.y_net, z_land, config.max_flight)
+        if shot is None:
+            return None
+        p_land, z_net = shot
+        return np.array([p_land[0], p_land[1], z_net]) - wanted
+
+    o = np.asarray(o0, dtype=float).copy()
+    r = residual(o)
+    if r is None:
+        raise NoHitSolution(f"the ballistic guess o={o} does not reach the table")
+    J = np.zeros((3, 3))
+    for k in range(3):
+        do = np.zeros(3)
+        do[k] = config.fd_step
+        rk = residual(o + do)
+        if rk is None:
+            raise NoHitSolution(f"the flight from o={o} is degenerate")
+        J[:, k] = (rk - r) / config.fd_step
+    for it in range(1, config.max_iterations + 1):
+        if np.max(np.abs(r)) < config.tolerance:
+            return o, it - 1
+        try:
+            step = -np.linalg.solve(J, r)
+        except np.linalg.LinAlgError:
+            raise NoHitSolution("singular shooting Jacobian") from None
+        o_new = o + step
+        r_new = residual(o_new)
+        if r_new is None:
+            raise NoHitSolution(f"shooting left the table at o={o_new}")
+        J += np.outer(r_new - r - J @ step, step) / float(step @ step)   # Broyden update
+        o, r = o_new, r_new
+    if np.max(np.abs(r)) < config.tolerance:
+        return o, config.max_iterations
+    raise NoHitSolution(f"shooting did not converge: residual {r} m after "
+                        f"{config.max_iterations} iterations")
+
+
+def racket_for_rebound(v_WIn, v_WOut, e_R: float) -> tuple[np.ndarray, float]:
+    """(n_rd, speed): Eq. 2.2's normal and Eq. 2.3's racket speed along it."""
+    i = np.asarray(v_WIn, dtype=float)
+    o = np.asarray(v_WOut, dtype=float)
+    d = o - i
+    norm = float(np.linalg.norm(d))
+    if norm < 1e-9:
+        raise NoHitSolution("the outgoing velocity equals the incoming one: no racket normal")
+    n = d / norm
+    return n, racket_speed_for_rebound(i, o, n, e_R)
+
+
+def solve_hit(p_WHit, v_WIn, target: Target, model: BallModel,
+              config: HitConfig | None = None) -> HitSolution:
+    """The whole virtual hitting point solve (module docstring). Raises NoHitSolution."""
+    config = config or HitConfig()
+    scene = model.scene
+    p0 = np.asarray(p_WHit, dtype=float)
+    if target.z_net <= scene.net_top_z + model.ball.radius:
+        raise NoHitSolution(f"z_net={target.z_net} does not clear the net (top at "
+                            f"{scene.net_top_z}, ball radius {model.ball.radius})")
+    p_land = np.array([target.p_WTarget[0], target.p_WTarget[1],
+                       scene.table_top_z + model.ball.radius])
+    o0, _, _ = ballistic_outgoing_velocity(p0, p_land, target.z_net, scene.y_net, model)
+    o, iterations = refine_by_shooting(p0, o0, target, model, config)
+    # Validate with the real surfaces: clears the net, first impact the table at the target.
+    res = model.simulate(BallState.make(0.0, p0, o), config.max_flight, surfaces=("table", "net"),
+                         planes=(PlaneCrossing("net", 1, scene.y_net),), max_impacts=1)
+    if not res.impacts or res.impacts[0].surface != "table":
+        raise NoHitSolution(f"the return flight from {p0} with o={o} meets "
+                            f"{res.impacts[0].surface if res.impacts else 'nothing'} first")
+    hit = res.impacts[0]
+    if not scene.on_opponent_half(hit.p):
+        raise NoHitSolution(f"the return lands at {hit.p}, off the opponent's court")
+    z_net_flown = float(res.crossings[0].p[2]) if res.crossings else float("nan")
+    n, speed = racket_for_rebound(v_WIn, o, model.impacts.racket.normal_restitution)
+    return HitSolution(
+        p_WHit=p0.copy(), v_WIn=np.asarray(v_WIn, dtype=float).copy(), v_WOut=o, n_WRacket=n,
+        racket_speed=speed, p_WLand=hit.p.copy(), z_net_flown=z_net_flown,
+        landing_error=float(np.linalg.norm(hit.p[:2] - target.p_WTarget[:2])),
+        net_error=abs(z_net_flown - target.z_net), iterations=iterations)

@@ -1,0 +1,205 @@
+"""The comfort-posture inverse kinematics of the hitting point (thesis sections 2.3.3-2.3.4) as one
+pydrake InverseKinematics program, built once and updated per solve.
+
+    min_q (q - q_com)^T W (q - q_com)                       (Eq. 2.4's comfort cost, W diagonal)
+    s.t.  |p_WR(q) - x_hp|_inf <= position_tolerance         (racket centre at the hitting point)
+          angle(z_R(q), n_rd) <= normal_tolerance            (blade normal along n_rd, Eq. 2.2)
+          q_lo + margin <= q <= q_hi - margin                (joint limits)
+
+The rotation of the blade about n_rd is left free and settled by the cost, as in the thesis. Solved by
+SNOPT, warm-started from the previous solution (or the comfort posture). The position constraint's
+bounds and the cost's coefficients are updated in place; the normal constraint (whose direction is a
+constructor argument in Drake) is removed and added again, which costs a few microseconds.
+
+Joint velocities at the hit: qd = W^-1 J^T (J W^-1 J^T)^-1 v_WRacket, the W-weighted pseudo-inverse of
+the racket centre's translational Jacobian (Eq. 2.7's weighting): the racket velocity with the smallest
+weighted joint speed. A solution is refused (IKResult.success False, with the reason) when SNOPT
+fails, a constraint is violated beyond its tolerance, a joint speed exceeds its limit, or a link point
+(elbow, wrist, flange, blade centre) is over the table below its top: the planner never executes it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.multibody.inverse_kinematics import InverseKinematics
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.solvers import SnoptSolver
+
+from tabletennis.config import require_nonnegative, require_positive
+from tabletennis.errors import ConfigError, TableTennisError
+from tabletennis.frames import SceneConfig
+from tabletennis.world.models import add_arm_only, arm_position_limits, arm_velocity_limits
+
+#: Points checked against the table: frame name -> offset in that frame [m].
+_CLEARANCE_FRAMES = ("wam_link_4", "wam_link_5", "wam_flange")
+
+
+@dataclass(frozen=True)
+class IKConfig:
+    """Settings of the hitting IK. Units: m, rad, rad/s.
+
+    weights: Eq. 2.4's W, one weight per joint: the base and shoulder joints (J1, J2), which move the
+        heavy links, are weighted most, the wrist least, as a human keeps the shoulder near its
+        comfortable pose and uses the wrist to orient the racket.
+    position_tolerance: 1 mm (drake-notes.md's prototype); normal_tolerance 0.02 rad.
+    limit_margin: joint limits shrunk by this much (the controller tracks with some error).
+    velocity_fraction: the hit's joint speeds must stay below this fraction of the WAM's limits.
+    table_clearance: link points over the table must stay this far above its top.
+    """
+
+    weights: tuple[float, ...] = (4.0, 4.0, 2.0, 2.0, 1.0, 1.0, 0.5)
+    position_tolerance: float = 0.001
+    normal_tolerance: float = 0.02
+    limit_margin: float = 0.1
+    velocity_fraction: float = 0.9
+    table_clearance: float = 0.03
+
+    def __post_init__(self) -> None:
+        if len(self.weights) != 7:
+            raise ConfigError(f"IKConfig.weights needs 7 values, got {len(self.weights)}")
+        for i, w in enumerate(self.weights):
+            require_positive("IKConfig", **{f"weights[{i}]": w})
+        require_positive("IKConfig", position_tolerance=self.position_tolerance,
+                         normal_tolerance=self.normal_tolerance,
+                         velocity_fraction=self.velocity_fraction)
+        require_nonnegative("IKConfig", limit_margin=self.limit_margin,
+                            table_clearance=self.table_clearance)
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """One solve. q: joint angles (7); success False means refused, `reason` says why."""
+
+    success: bool
+    q: np.ndarray
+    reason: str = ""
+    position_error: float = float("nan")
+    normal_error: float = float("nan")
+    qd: np.ndarray = field(default_factory=lambda: np.zeros(7))
+
+
+class HittingIK:
+    """The IK program of the module docstring on its own arm-only plant."""
+
+    def __init__(self, config: IKConfig | None = None, scene: SceneConfig | None = None):
+        self.config = config or IKConfig()
+        self.scene = scene or SceneConfig()
+        plant = MultibodyPlant(time_step=0.0)
+        arm = add_arm_only(plant, self.scene)
+        plant.Finalize()
+        self.plant, self.arm = plant, arm
+        self.context = plant.CreateDefaultContext()   # for Jacobians and checks (not the IK's)
+        lo, hi = arm_position_limits(plant, arm.wam)
+        m = self.config.limit_margin
+        self.q_lo, self.q_hi = lo + m, hi - m
+        self.v_max = arm_velocity_limits(plant, arm.wam) * self.config.velocity_fraction
+        self.W = np.diag(self.config.weights)
+        self._Winv = np.diag(1.0 / np.array(self.config.weights))
+
+        self._ik = InverseKinematics(plant, with_joint_limits=False)
+        q = self._ik.q()
+        self._q = q
+        self._prog = self._ik.get_mutable_prog()
+        self._prog.AddBoundingBoxConstraint(self.q_lo, self.q_hi, q)
+        tol = self.config.position_tolerance
+        self._position = self._ik.AddPositionConstraint(
+            arm.racket_frame, np.zeros(3), plant.world_frame(), -tol * np.ones(3),
+            tol * np.ones(3))
+        self._normal = None
+        self._cost = self._prog.AddQuadraticErrorCost(self.W, np.zeros(7), q)
+        self._solver = SnoptSolver()
+        if not self._solver.available():
+            raise TableTennisError("SNOPT is not available in this drake build")
+        self._clearance_frames = [plant.GetFrameByName(n, arm.wam) for n in _CLEARANCE_FRAMES]
+
+    # Kinematics helpers -------------------------------------------------------------------------
+    def racket_pose(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """(p_WR, z_WR): blade centre and blade normal at posture q."""
+        self.plant.SetPositions(self.context, np.asarray(q, dtype=float))
+        X = self.arm.racket_frame.CalcPoseInWorld(self.context)
+        return X.translation().copy(), X.rotation().matrix()[:, 2].copy()
+
+    def racket_jacobian(self, q) -> np.ndarray:
+        """J (3 x 7): the blade centre's translational velocity in W per joint velocity."""
+        self.plant.SetPositions(self.context, np.asarray(q, dtype=float))
+        return self.plant.CalcJacobianTranslationalVelocity(
+            self.context, JacobianWrtVariable.kV, self.arm.racket_frame, np.zeros(3),
+            self.plant.world_frame(), self.plant.world_frame())
+
+    def joint_velocities(self, q, v_WRacket) -> np.ndarray:
+        """The W-weighted least joint velocity that moves the blade centre at v_WRacket."""
+        J = self.racket_jacobian(q)
+        A = J @ self._Winv @ J.T
+        return self._Winv @ J.T @ np.linalg.solve(A, np.asarray(v_WRacket, dtype=float))
+
+    def table_violation(self, q) -> str:
+        """'' if every checked link point is clear of the table, else which one is not."""
+        s = self.scene
+        self.plant.SetPositions(self.context, np.asarray(q, dtype=float))
+        points = [(f.name(), f.CalcPoseInWorld(self.context).translation())
+                  for f in self._clearance_frames]
+        points.append(("racket", self.arm.racket_frame.CalcPoseInWorld(self.context).translation()))
+        for name, p in points:
+            over_table = (abs(p[0]) <= 0.5 * s.table_width + self.config.table_clearance
+                          and p[1] <= s.y_robot_end + self.config.table_clearance)
+            if over_table and p[2] < s.table_top_z + self.config.table_clearance:
+                return f"{name} at {np.round(p, 3)} is in or under the table"
+        return ""
+
+    # The solve ----------------------------------------------------------------------------------
+    def solve(self, p_WHit, n_WRacket, q_comfort, q_guess=None,
+              v_WRacket=None) -> IKResult:
+        """Comfort-posture IK for the blade centre at p_WHit with normal n_WRacket.
+
+        q_guess: warm start (the previous solution); the comfort posture when None.
+        v_WRacket: when given, the hit's joint velocities are computed and checked too.
+        """
+        p = np.asarray(p_WHit, dtype=float)
+        n = np.asarray(n_WRacket, dtype=float)
+        if p.shape != (3,) or n.shape != (3,) or not np.all(np.isfinite(np.r_[p, n])):
+            raise ConfigError(f"HittingIK.solve needs finite 3-vectors, got p={p!r}, n={n!r}")
+        n = n / np.linalg.norm(n)
+        q_com = np.asarray(q_comfort, dtype=float)
+        tol = self.config.position_tolerance
+        self._position.evaluator().UpdateLowerBound(p - tol)
+        self._position.evaluator().UpdateUpperBound(p + tol)
+        if self._normal is not None:
+            self._prog.RemoveConstraint(self._normal)
+        self._normal = self._ik.AddAngleBetweenVectorsConstraint(
+            self.arm.racket_frame, np.array([0.0, 0.0, 1.0]), self.plant.world_frame(), n, 0.0,
+            self.config.normal_tolerance)
+        W = self.W
+        self._cost.evaluator().UpdateCoefficients(2 * W, -2 * W @ q_com, float(q_com @ W @ q_com))
+        guess = q_com if q_guess is None else np.asarray(q_guess, dtype=float)
+        result = self._solver.Solve(self._prog, np.clip(guess, self.q_lo, self.q_hi), None)
+        q = result.GetSolution(self._q)
+        if not result.is_success():
+            return IKResult(False, q, f"SNOPT failed: {result.get_solution_result()}")
+        return self.check(q, p, n, v_WRacket)
+
+    def check(self, q, p_WHit, n_WRacket, v_WRacket=None) -> IKResult:
+        """Accepts q only if it meets every constraint (module docstring); else says why."""
+        p_WR, z_WR = self.racket_pose(q)
+        e_p = float(np.max(np.abs(p_WR - p_WHit)))
+        e_n = float(np.arccos(np.clip(z_WR @ n_WRacket, -1.0, 1.0)))
+        tol_p, tol_n = self.config.position_tolerance, self.config.normal_tolerance
+        if e_p > 1.01 * tol_p or e_n > 1.01 * tol_n:
+            return IKResult(False, q, f"constraint violated: position {e_p:.4f} m, "
+                            f"normal {e_n:.4f} rad", e_p, e_n)
+        if np.any(q < self.q_lo - 1e-6) or np.any(q > self.q_hi + 1e-6):
+            return IKResult(False, q, f"joint limits violated: {q}", e_p, e_n)
+        clash = self.table_violation(q)
+        if clash:
+            return IKResult(False, q, clash, e_p, e_n)
+        qd = np.zeros(7)
+        if v_WRacket is not None:
+            qd = self.joint_velocities(q, v_WRacket)
+            over = np.abs(qd) > self.v_max
+            if np.any(over):
+                k = int(np.argmax(np.abs(qd) / self.v_max))
+                return IKResult(False, q, f"joint {k + 1} speed {qd[k]:.2f} rad/s exceeds "
+                                f"{self.v_max[k]:.2f}", e_p, e_n, qd)
+        return IKResult(True, q, "", e_p, e_n, qd)

@@ -1,0 +1,74 @@
+import numpy as np
+import pytest
+
+from tabletennis.ball.impact import surface_impact
+from tabletennis.ball.model import BallModel, BallState, PlaneCrossing
+from tabletennis.ball.params import ImpactLaw
+from tabletennis.errors import TableTennisError
+from tabletennis.planning.hitting_point import (NoHitSolution, ballistic_outgoing_velocity,
+                                                racket_for_rebound, solve_hit)
+from tabletennis.planning.strategy import StrategyConfig, Target, UniformStrategy
+
+MODEL = BallModel()
+
+
+def _cases(n, seed=11):
+    rng = np.random.default_rng(seed)
+    strategy = UniformStrategy(StrategyConfig(seed=seed))
+    for k in range(n):
+        p = np.array([rng.uniform(-0.8, 0.8), -0.15, rng.uniform(-0.8, -0.2)])
+        i = np.array([rng.uniform(-0.5, 0.5), rng.uniform(3.5, 5.5), rng.uniform(-1.5, 0.5)])
+        yield p, i, strategy.choose(k)
+
+
+def test_full_model_flight_lands_on_target_and_crosses_net_at_height():
+    scene = MODEL.scene
+    for p, i, target in _cases(6):
+        sol = solve_hit(p, i, target, MODEL)
+        # An independent flight with the reference model, table and net as surfaces.
+        res = MODEL.simulate(BallState.make(0.0, p, sol.v_WOut), 2.0, surfaces=("table", "net"),
+                             planes=(PlaneCrossing("net", 1, scene.y_net),), max_impacts=1)
+        assert res.impacts[0].surface == "table"
+        land = res.impacts[0].p
+        assert np.linalg.norm(land[:2] - target.p_WTarget[:2]) < 0.01
+        assert abs(res.crossings[0].p[2] - target.z_net) < 0.01
+        assert sol.landing_error < 0.01 and sol.net_error < 0.01
+
+
+def test_racket_velocity_turns_incoming_into_outgoing_under_the_thesis_law():
+    for p, i, target in _cases(4, seed=12):
+        sol = solve_hit(p, i, target, MODEL)
+        n = sol.n_WRacket
+        assert abs(np.linalg.norm(n) - 1.0) < 1e-12
+        d = sol.v_WOut - i
+        assert np.linalg.norm(np.cross(d, n)) < 1e-9 * np.linalg.norm(d)   # Eq. 2.2
+        v_after, _ = surface_impact(i, np.zeros(3), n, MODEL.impacts.racket, ImpactLaw.THESIS,
+                                    MODEL.ball, v_surface=sol.v_WRacket)
+        np.testing.assert_allclose(v_after, sol.v_WOut, atol=1e-9)
+
+
+def test_ballistic_system_solution_satisfies_its_equations():
+    p0 = np.array([0.1, -0.15, -0.5])
+    land = np.array([0.3, -2.5, MODEL.scene.table_top_z + MODEL.ball.radius])
+    o, t_net, t_tab = ballistic_outgoing_velocity(p0, land, -0.55, MODEL.scene.y_net, MODEL)
+    C, g = MODEL.ball.drag_C, MODEL.ball.gravity
+
+    def at(t):
+        return p0 + o * t - 0.5 * (C * np.linalg.norm(o) * o + [0, 0, g]) * t * t
+
+    np.testing.assert_allclose(at(t_tab), land, atol=1e-6)
+    assert abs(at(t_net)[1] - MODEL.scene.y_net) < 1e-6
+    assert abs(at(t_net)[2] + 0.55) < 1e-6
+    assert 0 < t_net < t_tab
+
+
+def test_no_solution_is_reported():
+    p, i = np.array([0.0, -0.15, -0.5]), np.array([0.0, 4.5, -0.5])
+    scene = MODEL.scene
+    with pytest.raises(NoHitSolution, match="net"):       # target on the robot's own half
+        solve_hit(p, i, Target(np.array([0.0, -1.0, scene.table_top_z]), -0.55), MODEL)
+    with pytest.raises(NoHitSolution, match="clear the net"):
+        solve_hit(p, i, Target(np.array([0.0, -2.5, scene.table_top_z]), -0.76), MODEL)
+    with pytest.raises(NoHitSolution):
+        racket_for_rebound(i, i, 0.78)
+    assert issubclass(NoHitSolution, TableTennisError)

@@ -1,0 +1,111 @@
+import numpy as np
+import pytest
+
+from tabletennis.errors import ConfigError
+from tabletennis.planning.ik import HittingIK, IKConfig
+from tabletennis.planning.strokes import stroke_for
+
+
+@pytest.fixture(scope="module")
+def ik():
+    return HittingIK()
+
+
+def _unit(v):
+    v = np.asarray(v, dtype=float)
+    return v / np.linalg.norm(v)
+
+
+def test_reaches_the_hitting_pose_across_the_plane(ik):
+    n = _unit([0.1, -1.0, 0.2])
+    for x in (-0.7, -0.2, 0.3, 0.7):
+        for z in (-0.75, -0.45, -0.25):
+            p = np.array([x, -0.15, z])
+            s = stroke_for(p)
+            r = ik.solve(p, n, s.comfort)
+            assert r.success, r.reason
+            p_WR, z_WR = ik.racket_pose(r.q)
+            assert np.max(np.abs(p_WR - p)) <= 1.01e-3
+            assert np.arccos(np.clip(z_WR @ n, -1, 1)) <= 0.0202
+            assert np.all(r.q >= ik.q_lo - 1e-9) and np.all(r.q <= ik.q_hi + 1e-9)
+            assert ik.table_violation(r.q) == ""
+
+
+def test_comfort_cost_settles_the_free_rotation(ik):
+    # Among IK solutions from many random starts, the comfort-started one is (near) the cheapest.
+    p, n = np.array([0.0, -0.15, -0.5]), _unit([0.0, -1.0, 0.15])
+    s = stroke_for(p)
+    ours = ik.solve(p, n, s.comfort)
+    assert ours.success
+    cost = lambda q: (q - s.comfort) @ ik.W @ (q - s.comfort)
+    rng = np.random.default_rng(0)
+    others = [ik.solve(p, n, s.comfort, rng.uniform(ik.q_lo, ik.q_hi)) for _ in range(10)]
+    best_other = min(cost(r.q) for r in others if r.success)
+    assert cost(ours.q) <= best_other + 1e-3
+
+
+def test_warm_start_from_the_previous_solution_tracks_a_moving_point(ik):
+    p, n = np.array([0.2, -0.15, -0.4]), _unit([0.0, -1.0, 0.1])
+    s = stroke_for(p)
+    r0 = ik.solve(p, n, s.comfort)
+    r1 = ik.solve(p + [0.01, 0.0, -0.01], n, s.comfort, r0.q)
+    assert r0.success and r1.success
+    assert np.max(np.abs(r1.q - r0.q)) < 0.2     # a small move of the point, a small move of q
+
+
+def test_jacobian_matches_finite_differences(ik):
+    q = stroke_for(np.zeros(3)).comfort
+    J = ik.racket_jacobian(q)
+    h = 1e-6
+    for k in range(7):
+        dq = np.zeros(7)
+        dq[k] = h
+        fd = (ik.racket_pose(q + dq)[0] - ik.racket_pose(q - dq)[0]) / (2 * h)
+        np.testing.assert_allclose(J[:, k], fd, atol=1e-6)
+
+
+def test_joint_velocities_realise_the_racket_velocity_with_least_weighted_speed(ik):
+    q = stroke_for(np.zeros(3)).comfort
+    v = np.array([0.3, -1.5, 0.4])
+    qd = ik.joint_velocities(q, v)
+    J = ik.racket_jacobian(q)
+    np.testing.assert_allclose(J @ qd, v, atol=1e-10)
+    # adding any null-space motion costs more weighted speed
+    _, _, Vt = np.linalg.svd(J)
+    for z in Vt[3:]:
+        for a in (-0.1, 0.1):
+            alt = qd + a * z
+            assert alt @ ik.W @ alt > qd @ ik.W @ qd
+
+
+def test_refuses_unreachable_and_too_fast(ik):
+    n = _unit([0.0, -1.0, 0.1])
+    far = ik.solve(np.array([2.0, -0.15, -0.5]), n, stroke_for(np.zeros(3)).comfort)
+    assert not far.success and far.reason
+    p = np.array([0.0, -0.15, -0.5])
+    fast = ik.solve(p, n, stroke_for(p).comfort, v_WRacket=60.0 * n)
+    assert not fast.success and "speed" in fast.reason
+    with pytest.raises(ConfigError):
+        ik.solve(np.array([np.nan, 0, 0]), n, stroke_for(p).comfort)
+
+
+def test_table_check_flags_a_blade_inside_the_table(ik):
+    rng = np.random.default_rng(1)
+    s = ik.scene
+    found = 0
+    for _ in range(400):
+        q = rng.uniform(ik.q_lo, ik.q_hi)
+        p, _ = ik.racket_pose(q)
+        inside = (abs(p[0]) < 0.5 * s.table_width and s.y_opponent_end < p[1] < s.y_robot_end - 0.05
+                  and p[2] < s.table_top_z)
+        if inside:
+            found += 1
+            assert ik.table_violation(q) != ""
+    assert found > 0
+
+
+def test_config_rejects_bad_weights():
+    with pytest.raises(ConfigError, match="weights"):
+        IKConfig(weights=(1.0,) * 6)
+    with pytest.raises(ConfigError, match="weights\\[2\\]"):
+        IKConfig(weights=(1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0))

@@ -1,0 +1,41 @@
+import numpy as np
+import pytest
+
+from tabletennis.config import from_dict
+from tabletennis.errors import ConfigError
+from tabletennis.planning.strategy import StrategyConfig, UniformStrategy
+
+
+def test_same_seed_same_targets_and_draws_stay_in_the_sets():
+    a = UniformStrategy(StrategyConfig(seed=3))
+    b = UniformStrategy(StrategyConfig(seed=3))
+    cfg = a.config
+    for k in range(50):
+        ta, tb = a.choose(k), b.choose(k)
+        np.testing.assert_array_equal(ta.p_WTarget, tb.p_WTarget)
+        assert ta.z_net == tb.z_net
+        assert tuple(ta.p_WTarget[:2]) in cfg.targets_xy
+        assert ta.z_net in cfg.net_heights
+        assert a.scene.on_opponent_half(ta.p_WTarget)
+
+
+def test_draws_are_uniform_and_independent():
+    s = UniformStrategy(StrategyConfig(seed=1))
+    n = 3000
+    draws = [s.choose(k) for k in range(n)]
+    t_idx = np.array([s.config.targets_xy.index(tuple(d.p_WTarget[:2])) for d in draws])
+    z_idx = np.array([s.config.net_heights.index(d.z_net) for d in draws])
+    joint = np.zeros((len(s.config.targets_xy), len(s.config.net_heights)))
+    np.add.at(joint, (t_idx, z_idx), 1)
+    expected = n / joint.size
+    # every cell within 5 standard deviations of a uniform, independent draw
+    assert np.all(np.abs(joint - expected) < 5 * np.sqrt(expected))
+
+
+def test_bad_sets_are_rejected():
+    with pytest.raises(ConfigError, match="opponent"):
+        UniformStrategy(StrategyConfig(targets_xy=((0.0, -1.0),)))
+    with pytest.raises(ConfigError, match="net"):
+        UniformStrategy(StrategyConfig(net_heights=(-0.8,)))
+    with pytest.raises(ConfigError, match="targets_xy"):
+        from_dict(StrategyConfig, {"targets_xy": []})
