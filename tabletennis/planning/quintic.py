@@ -129,9 +129,10 @@ def min_peak_final_acceleration(T: float, p_i, v_i, p_f, v_f, a_i=0.0) -> np.nda
 class Segment:
     """One stage's quintic: from time t0 to t1, coefficients alpha (6, 7) in local time t - t0.
 
-    Before t0 and after t1 the segment holds its boundary state: position and velocity of that end,
-    extrapolated linearly in time when the end velocity is not zero (so a hitting segment keeps moving
-    through the ball for the one control step before the stage machine switches to finishing).
+    Before t0 the segment extrapolates its start linearly (position + velocity); after t1 it
+    continues with its end acceleration held, so a hitting segment keeps moving through the ball for
+    the one control step before the stage machine switches to finishing, agreeing with the finishing
+    quintic (which starts from the same state at t1) to second order. A segment ending at rest holds.
     """
 
     t0: float
@@ -155,8 +156,9 @@ class Segment:
             p, v, _ = evaluate(self.alpha, 0.0)
             return p + v * (t - self.t0), v, np.zeros_like(p)
         if t >= self.t1:
-            p, v, _ = evaluate(self.alpha, self.t1 - self.t0)
-            return p + v * (t - self.t1), v, np.zeros_like(p)
+            p, v, a = evaluate(self.alpha, self.t1 - self.t0)
+            dt = t - self.t1
+            return p + v * dt + 0.5 * a * dt * dt, v + a * dt, a
         return evaluate(self.alpha, t - self.t0)
 
     def end(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

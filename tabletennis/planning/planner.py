@@ -1,0 +1,117 @@
+"""One hit plan from a predicted hitting point: target (strategy) -> outgoing velocity, racket normal
+and speed (hitting_point) -> stroke by region (strokes) -> comfort-posture IK and joint velocities (ik).
+
+`HitPlanner.plan` returns a `PlannedHit`, or a `Refusal` saying why the ball is let go (the point is off
+the hitting plane, no return exists, IK infeasible, a joint would exceed its speed limit, a link would
+meet the table). The stage machine calls it when the hitting stage starts and at each re-plan; the
+planner latency benchmark times it.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from tabletennis.ball.model import BallModel
+from tabletennis.frames import HittingPlaneConfig
+from tabletennis.planning.hitting_point import HitConfig, NoHitSolution, solve_hit
+from tabletennis.planning.ik import HittingIK
+from tabletennis.planning.strategy import Target, UniformStrategy
+from tabletennis.planning.strokes import StrokeKind, stroke_for
+
+#: Layout of `PlannedHit.as_vector()` (the stage machine's `planned_hit` output port).
+PLANNED_HIT_LAYOUT = {
+    "valid": slice(0, 1),        # 1.0 when a hit is planned
+    "t_hit": slice(1, 2),        # absolute time of the planned impact [s]
+    "q_hit": slice(2, 9),        # joint angles at the hit [rad]
+    "qd_hit": slice(9, 16),      # joint velocities at the hit [rad/s]
+    "p_WHit": slice(16, 19),     # virtual hitting point x_hp [m]
+    "v_WRacket": slice(19, 22),  # racket centre velocity at the hit [m/s]
+    "n_WRacket": slice(22, 25),  # racket normal n_rd
+    "v_WOut": slice(25, 28),     # planned outgoing ball velocity o [m/s]
+    "p_WTarget": slice(28, 31),  # target on the opponent's court [m]
+    "z_net": slice(31, 32),      # planned net-crossing height [m]
+    "stroke": slice(32, 33),     # StrokeKind value
+    "ball_index": slice(33, 34), # the strategy's draw index of this ball
+}
+PLANNED_HIT_SIZE = 34
+
+
+@dataclass(frozen=True)
+class PlannedHit:
+    t_hit: float
+    p_WHit: np.ndarray
+    v_WIn: np.ndarray
+    q_hit: np.ndarray
+    qd_hit: np.ndarray
+    v_WRacket: np.ndarray
+    n_WRacket: np.ndarray
+    v_WOut: np.ndarray
+    target: Target
+    stroke: StrokeKind
+    ball_index: int
+
+    def as_vector(self) -> np.ndarray:
+        out = np.zeros(PLANNED_HIT_SIZE)
+        L = PLANNED_HIT_LAYOUT
+        out[L["valid"]] = 1.0
+        out[L["t_hit"]] = self.t_hit
+        out[L["q_hit"]] = self.q_hit
+        out[L["qd_hit"]] = self.qd_hit
+        out[L["p_WHit"]] = self.p_WHit
+        out[L["v_WRacket"]] = self.v_WRacket
+        out[L["n_WRacket"]] = self.n_WRacket
+        out[L["v_WOut"]] = self.v_WOut
+        out[L["p_WTarget"]] = self.target.p_WTarget
+        out[L["z_net"]] = self.target.z_net
+        out[L["stroke"]] = float(self.stroke)
+        out[L["ball_index"]] = float(self.ball_index)
+        return out
+
+
+@dataclass(frozen=True)
+class Refusal:
+    reason: str
+
+
+class HitPlanner:
+    """Holds the solvers (built once); `plan` itself keeps no state between calls."""
+
+    def __init__(self, *, model: BallModel | None = None, ik: HittingIK | None = None,
+                 strategy: UniformStrategy | None = None, plane: HittingPlaneConfig | None = None,
+                 hit_config: HitConfig | None = None):
+        self.model = model or BallModel()
+        self.ik = ik or HittingIK(scene=self.model.scene)
+        self.strategy = strategy or UniformStrategy(scene=self.model.scene)
+        self.plane = plane or HittingPlaneConfig()
+        self.hit_config = hit_config or HitConfig()
+        self.last_timing: dict[str, float] = {}   # diagnostics of the last call (ms), not state
+
+    def plan(self, t_hit: float, p_WHit, v_WIn, ball_index: int,
+             q_guess=None) -> PlannedHit | Refusal:
+        p = np.asarray(p_WHit, dtype=float)
+        i = np.asarray(v_WIn, dtype=float)
+        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(i)) and np.isfinite(t_hit)):
+            return Refusal(f"non-finite prediction p={p}, v={i}, t_hit={t_hit}")
+        if not self.plane.contains(p):
+            return Refusal(f"hitting point {np.round(p, 3)} is outside the hitting plane's "
+                           f"x {self.plane.x_range}, z {self.plane.z_range}")
+        target = self.strategy.choose(ball_index)
+        t0 = time.perf_counter()
+        try:
+            sol = solve_hit(p, i, target, self.model, self.hit_config)
+        except NoHitSolution as e:
+            return Refusal(f"no return: {e}")
+        t1 = time.perf_counter()
+        stroke = stroke_for(p)
+        r = self.ik.solve(p, sol.n_WRacket, stroke.comfort,
+                          stroke.comfort if q_guess is None else q_guess, v_WRacket=sol.v_WRacket)
+        t2 = time.perf_counter()
+        self.last_timing = {"vhp_ms": 1e3 * (t1 - t0), "ik_ms": 1e3 * (t2 - t1)}
+        if not r.success:
+            return Refusal(f"IK refused: {r.reason}")
+        return PlannedHit(float(t_hit), p.copy(), i.copy(), r.q.copy(), r.qd.copy(),
+                          sol.v_WRacket.copy(), sol.n_WRacket.copy(), sol.v_WOut.copy(), target,
+                          stroke.kind, int(ball_index))

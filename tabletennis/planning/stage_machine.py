@@ -1,0 +1,290 @@
+"""StageMachine: the biomimetic player's four movement stages (thesis Algorithm 1, sections 2.3.1 and
+2.3.5) as a LeafSystem.
+
+    Awaiting    -> Preparation  when t_hp <= preparation_duration + t_hs_max (backswing starts)
+    Preparation -> Hitting      when t_hp <= t_hs_max: the hit is planned (HitPlanner) and the hitting
+                                quintic runs from the current desired state to the hitting state
+    Hitting     -> Finishing    when the planned hitting time has passed (the ball is met then; the
+                                finishing quintic starts from the planned hitting state)
+    Finishing   -> Awaiting     when the finishing motion ends; Awaiting returns to the rest posture
+with t_hp = t_hit - t. Hitting-stage duration = t_hp clamped to [t_hs_min, t_hs_max] = [0.25, 0.35] s;
+if t_hp < t_hs_min when the stroke would start, or no hit can be planned, the ball is refused (let go,
+the arm returns to rest) and not tried again. While hitting, the hitting quintic (and so the finishing
+one, which starts from its end) is re-planned whenever the predicted hitting point / time / velocity
+changes, up to `replan_cutoff` (100 ms) before the predicted impact. A ball that reaches t_hp <=
+t_hs_max while Awaiting goes straight to Hitting.
+
+Trajectories are fifth-order polynomials per joint between stage boundary states (quintic.py); the
+hitting stage ends with the acceleration-minimising final acceleration. Every stage starts from the
+desired state of the moment it starts, so the reference is continuous in position, velocity and
+acceleration.
+
+Input ports:
+    valid (1), t_hit (1: absolute time [s]), p_WHit (3), v_WHit (3): the HittingPlanePredictor's
+        outputs of the same names;
+    arm_state (14): measured [q, v]; read once, at initialisation, to start from where the arm is.
+Output ports:
+    desired_state (14): [q_d, v_d], for add_arm_controller's desired_state input;
+    desired_acceleration (7): a_d;
+    stage (1): the Stage value (0 awaiting, 1 preparation, 2 hitting, 3 finishing);
+    planned_hit (34): the current plan, layout planner.PLANNED_HIT_LAYOUT (zeros when none).
+State (abstract, changed by a periodic unrestricted update every `period` and by forced updates):
+    index 0: the Stage; index 1: the `Plan` (current segment, planned hit, ball counter, refusals).
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, replace
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from tabletennis.config import require_positive
+from tabletennis.errors import ConfigError
+from tabletennis.planning.planner import PLANNED_HIT_SIZE, HitPlanner, PlannedHit, Refusal
+from tabletennis.planning.quintic import Segment, min_peak_final_acceleration
+from tabletennis.planning.strokes import STROKES, stroke_for
+from tabletennis.control.postures import READY
+
+_EPS = 1e-9   # s: comparisons of times tolerate rounding (1.5 - 1.15 > 0.35 in floats)
+
+
+class Stage(enum.IntEnum):
+    AWAITING = 0
+    PREPARATION = 1
+    HITTING = 2
+    FINISHING = 3
+
+
+@dataclass(frozen=True)
+class StageMachineConfig:
+    """Timing of the stages [s] (thesis 2.3.5) and re-planning thresholds.
+
+    period: update period, the world's 2 ms plant step.
+    preparation_duration: the backswing's time before the hitting stage (the brief's t_as).
+    hitting_duration_min / _max: the hitting stage lasts t_hp clamped to these (250 / 350 ms, thesis).
+    finishing_duration, return_duration: finish posture after the hit, back to rest after that.
+    replan_cutoff: no re-planning closer than this to the predicted impact (100 ms, thesis 2.3.1).
+    replan_position / replan_time / replan_velocity: a prediction that moved by more than these
+        (m, s, m/s) counts as changed.
+    """
+
+    period: float = 0.002
+    preparation_duration: float = 0.35
+    hitting_duration_min: float = 0.25
+    hitting_duration_max: float = 0.35
+    finishing_duration: float = 0.35
+    return_duration: float = 0.6
+    replan_cutoff: float = 0.1
+    replan_position: float = 0.002
+    replan_time: float = 0.002
+    replan_velocity: float = 0.02
+
+    def __post_init__(self) -> None:
+        require_positive("StageMachineConfig", period=self.period,
+                         preparation_duration=self.preparation_duration,
+                         hitting_duration_min=self.hitting_duration_min,
+                         hitting_duration_max=self.hitting_duration_max,
+                         finishing_duration=self.finishing_duration,
+                         return_duration=self.return_duration, replan_cutoff=self.replan_cutoff,
+                         replan_position=self.replan_position, replan_time=self.replan_time,
+                         replan_velocity=self.replan_velocity)
+        if self.hitting_duration_min > self.hitting_duration_max:
+            raise ConfigError(f"StageMachineConfig.hitting_duration_min "
+                              f"({self.hitting_duration_min}) exceeds hitting_duration_max "
+                              f"({self.hitting_duration_max})")
+
+    def hitting_duration(self, t_hp: float) -> float:
+        """t_hp clamped to [hitting_duration_min, hitting_duration_max]."""
+        return float(min(max(t_hp, self.hitting_duration_min), self.hitting_duration_max))
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What the stage machine keeps in its Context (abstract state 1)."""
+
+    segment: Segment                 # the quintic the arm follows now
+    t_stage_start: float = 0.0
+    hit: PlannedHit | None = None    # the planned hit of the current stroke
+    ball_index: int = 0              # strokes started so far (the strategy's draw index)
+    refused_t_hit: float = -np.inf   # t_hit of the last refused ball (not tried again)
+    refusals: int = 0
+    replans: int = 0
+    last_reason: str = ""
+
+
+class StageMachine(LeafSystem):
+    """The four-stage machine of the module docstring."""
+
+    def __init__(self, planner: HitPlanner | None = None,
+                 config: StageMachineConfig | None = None, rest=READY):
+        super().__init__()
+        self.config = config or StageMachineConfig()
+        self.planner = planner or HitPlanner()
+        self.rest = np.asarray(rest, dtype=float).copy()
+        self.valid_input = self.DeclareVectorInputPort("valid", 1)
+        self.t_hit_input = self.DeclareVectorInputPort("t_hit", 1)
+        self.p_WHit_input = self.DeclareVectorInputPort("p_WHit", 3)
+        self.v_WHit_input = self.DeclareVectorInputPort("v_WHit", 3)
+        self.arm_state_input = self.DeclareVectorInputPort("arm_state", 14)
+        self._stage_index = self.DeclareAbstractState(AbstractValue.Make(Stage.AWAITING))
+        self._plan_index = self.DeclareAbstractState(
+            AbstractValue.Make(Plan(Segment.hold(0.0, self.rest))))
+        self.desired_state_output = self.DeclareVectorOutputPort(
+            "desired_state", 14, self._calc_desired_state,
+            prerequisites_of_calc={self.abstract_state_ticket(self._plan_index),
+                                   self.time_ticket()})
+        self.desired_acceleration_output = self.DeclareVectorOutputPort(
+            "desired_acceleration", 7, self._calc_desired_acceleration,
+            prerequisites_of_calc={self.abstract_state_ticket(self._plan_index),
+                                   self.time_ticket()})
+        self.stage_output = self.DeclareVectorOutputPort(
+            "stage", 1, self._calc_stage,
+            prerequisites_of_calc={self.abstract_state_ticket(self._stage_index)})
+        self.planned_hit_output = self.DeclareVectorOutputPort(
+            "planned_hit", PLANNED_HIT_SIZE, self._calc_planned_hit,
+            prerequisites_of_calc={self.abstract_state_ticket(self._plan_index)})
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self.config.period, 0.0, self._update)
+        self.DeclareForcedUnrestrictedUpdateEvent(self._update)
+
+    # Reading the state ---------------------------------------------------------------------------
+    def stage(self, context) -> Stage:
+        return context.get_abstract_state(self._stage_index).get_value()
+
+    def plan(self, context) -> Plan:
+        return context.get_abstract_state(self._plan_index).get_value()
+
+    def set_stage_and_plan(self, context, stage: Stage, plan: Plan) -> None:
+        """For tests and scenarios: put the machine in a given state."""
+        context.get_mutable_abstract_state(self._stage_index).set_value(stage)
+        context.get_mutable_abstract_state(self._plan_index).set_value(plan)
+
+    # Outputs ------------------------------------------------------------------------------------
+    def _calc_desired_state(self, context, output: BasicVector) -> None:
+        q, qd, _ = self.plan(context).segment.at(context.get_time())
+        output.SetFromVector(np.concatenate([q, qd]))
+
+    def _calc_desired_acceleration(self, context, output: BasicVector) -> None:
+        _, _, qdd = self.plan(context).segment.at(context.get_time())
+        output.SetFromVector(qdd)
+
+    def _calc_stage(self, context, output: BasicVector) -> None:
+        output.SetFromVector([float(self.stage(context))])
+
+    def _calc_planned_hit(self, context, output: BasicVector) -> None:
+        hit = self.plan(context).hit
+        output.SetFromVector(hit.as_vector() if hit is not None else np.zeros(PLANNED_HIT_SIZE))
+
+    # Updates ------------------------------------------------------------------------------------
+    def _initialize(self, context, state) -> None:
+        x = self.arm_state_input.Eval(context) if self.arm_state_input.HasValue(context) else None
+        t = context.get_time()
+        if x is None:
+            plan = Plan(Segment.hold(t, self.rest), t_stage_start=t)
+        else:
+            plan = Plan(Segment.make(t, t + self.config.return_duration, x[:7], x[7:], 0.0,
+                                     self.rest, 0.0, 0.0), t_stage_start=t)
+        state.get_mutable_abstract_state(self._stage_index).set_value(Stage.AWAITING)
+        state.get_mutable_abstract_state(self._plan_index).set_value(plan)
+
+    def _update(self, context, state) -> None:
+        t = context.get_time()
+        stage, plan = self.stage(context), self.plan(context)
+        valid = self.valid_input.HasValue(context) and self.valid_input.Eval(context)[0] > 0.5
+        prediction = None
+        if valid:
+            prediction = (float(self.t_hit_input.Eval(context)[0]),
+                          np.array(self.p_WHit_input.Eval(context)),
+                          np.array(self.v_WHit_input.Eval(context)))
+        new_stage, new_plan = self.step(t, stage, plan, prediction)
+        state.get_mutable_abstract_state(self._stage_index).set_value(new_stage)
+        state.get_mutable_abstract_state(self._plan_index).set_value(new_plan)
+
+    # The transition logic (no Drake in here) ----------------------------------------------------
+    def step(self, t: float, stage: Stage, plan: Plan, prediction) -> tuple[Stage, Plan]:
+        """One update: (stage, plan) at time t given the prediction (t_hit, p_WHit, v_WHit) or None."""
+        c = self.config
+        q, qd, qdd = plan.segment.at(t)
+        if stage is Stage.AWAITING or stage is Stage.PREPARATION:
+            fresh = prediction is not None and abs(prediction[0] - plan.refused_t_hit) > 0.05
+            if not fresh:
+                if stage is Stage.PREPARATION:   # the ball was lost: back to rest
+                    return Stage.AWAITING, self._to_rest(t, plan, "prediction lost")
+                return stage, plan
+            t_hit, p_hit, v_hit = prediction
+            t_hp = t_hit - t
+            if stage is Stage.AWAITING and t_hp > c.preparation_duration + c.hitting_duration_max + _EPS:
+                return stage, plan
+            if t_hp < c.hitting_duration_min - _EPS:
+                return Stage.AWAITING, self._refuse(t, plan, t_hit, f"t_hp {t_hp:.3f} s < "
+                                                    f"{c.hitting_duration_min} s", stage)
+            if t_hp > c.hitting_duration_max + _EPS:
+                if stage is Stage.PREPARATION:
+                    return stage, plan
+                # Awaiting -> Preparation: to the stroke's backswing by the hitting stage's start.
+                stroke = stroke_for(p_hit)
+                t_end = max(t_hit - c.hitting_duration_max, t + 0.5 * c.preparation_duration)
+                seg = Segment.make(t, t_end, q, qd, qdd, stroke.backswing, 0.0, 0.0)
+                return Stage.PREPARATION, replace(plan, segment=seg, t_stage_start=t, hit=None,
+                                                  ball_index=plan.ball_index + 1)
+            # The hitting stage starts now.
+            ball_index = plan.ball_index + (1 if stage is Stage.AWAITING else 0)
+            planned = self.planner.plan(t_hit, p_hit, v_hit, ball_index)
+            if isinstance(planned, Refusal):
+                return Stage.AWAITING, self._refuse(t, replace(plan, ball_index=ball_index), t_hit,
+                                                    planned.reason, stage)
+            seg = self._hitting_segment(t, t, q, qd, qdd, planned)
+            return Stage.HITTING, replace(plan, segment=seg, t_stage_start=t, hit=planned,
+                                          ball_index=ball_index, last_reason="")
+        if stage is Stage.HITTING:
+            hit = plan.hit
+            if t >= plan.segment.t1 - 1e-9:
+                q1, qd1, qdd1 = plan.segment.end()
+                stroke = STROKES[hit.stroke]
+                t0 = plan.segment.t1
+                seg = Segment.make(t0, t0 + c.finishing_duration, q1, qd1, qdd1, stroke.finish,
+                                   0.0, 0.0)
+                return Stage.FINISHING, replace(plan, segment=seg, t_stage_start=t0)
+            if prediction is not None and self._changed(prediction, hit) \
+                    and prediction[0] - t > c.replan_cutoff:
+                t_hit, p_hit, v_hit = prediction
+                planned = self.planner.plan(t_hit, p_hit, v_hit, hit.ball_index, hit.q_hit)
+                if isinstance(planned, Refusal):
+                    return stage, replace(plan, last_reason=f"re-plan kept the old plan: "
+                                                            f"{planned.reason}")
+                seg = self._hitting_segment(t, plan.t_stage_start, q, qd, qdd, planned)
+                return stage, replace(plan, segment=seg, hit=planned, replans=plan.replans + 1)
+            return stage, plan
+        # Finishing
+        if t >= plan.segment.t1 - 1e-9:
+            return Stage.AWAITING, self._to_rest(t, replace(plan, hit=None), "")
+        return stage, plan
+
+    def _hitting_segment(self, t: float, t_start: float, q, qd, qdd, hit: PlannedHit) -> Segment:
+        t_end = t_start + self.config.hitting_duration(hit.t_hit - t_start)
+        T = t_end - t
+        a_f = min_peak_final_acceleration(T, q, qd, hit.q_hit, hit.qd_hit, a_i=qdd)
+        return Segment.make(t, t_end, q, qd, qdd, hit.q_hit, hit.qd_hit, a_f)
+
+    def _changed(self, prediction, hit: PlannedHit) -> bool:
+        c = self.config
+        t_hit, p, v = prediction
+        return (abs(t_hit - hit.t_hit) > c.replan_time
+                or np.max(np.abs(p - hit.p_WHit)) > c.replan_position
+                or np.max(np.abs(v - hit.v_WIn)) > c.replan_velocity)
+
+    def _to_rest(self, t: float, plan: Plan, reason: str) -> Plan:
+        q, qd, qdd = plan.segment.at(t)
+        seg = Segment.make(t, t + self.config.return_duration, q, qd, qdd, self.rest, 0.0, 0.0)
+        return replace(plan, segment=seg, t_stage_start=t, hit=None,
+                       last_reason=reason or plan.last_reason)
+
+    def _refuse(self, t: float, plan: Plan, t_hit: float, reason: str, stage: Stage) -> Plan:
+        plan = replace(plan, refused_t_hit=t_hit, refusals=plan.refusals + 1,
+                       last_reason=f"refused: {reason}")
+        if stage is Stage.PREPARATION:
+            return self._to_rest(t, plan, plan.last_reason)
+        return plan

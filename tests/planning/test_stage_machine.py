@@ -1,0 +1,245 @@
+import numpy as np
+import pytest
+
+from tabletennis.control.postures import READY
+from tabletennis.errors import ConfigError
+from tabletennis.planning.planner import PLANNED_HIT_LAYOUT, PlannedHit, Refusal
+from tabletennis.planning.stage_machine import Plan, Stage, StageMachine, StageMachineConfig
+from tabletennis.planning.strategy import Target
+from tabletennis.planning.strokes import STROKES, StrokeKind, stroke_for
+
+P_HIT = np.array([0.0, -0.15, -0.5])
+V_IN = np.array([0.0, 4.5, -0.3])
+
+
+class StubPlanner:
+    """Plans the stroke's comfort posture with a fixed joint velocity, or refuses; counts calls."""
+
+    def __init__(self, refuse=False):
+        self.refuse = refuse
+        self.calls = []
+
+    def plan(self, t_hit, p_WHit, v_WIn, ball_index, q_guess=None):
+        self.calls.append((t_hit, np.array(p_WHit), ball_index))
+        if self.refuse:
+            return Refusal("stub refuses")
+        stroke = stroke_for(p_WHit)
+        return PlannedHit(t_hit, np.array(p_WHit), np.array(v_WIn), stroke.comfort + 0.01 * p_WHit[0],
+                          np.full(7, 0.5), np.array([0, -2.0, 0.3]), np.array([0, -1.0, 0]),
+                          np.array([0, -6.0, 1.0]), Target(np.array([0, -2.5, -0.9]), -0.55),
+                          stroke.kind, ball_index)
+
+
+def _machine(planner=None, **cfg):
+    sm = StageMachine(planner or StubPlanner(), StageMachineConfig(**cfg))
+    ctx = sm.CreateDefaultContext()
+    sm.arm_state_input.FixValue(ctx, np.concatenate([READY, np.zeros(7)]))
+    _predict(sm, ctx, None)
+    ctx.SetTime(0.0)
+    sm.ExecuteForcedEvents(ctx)
+    return sm, ctx
+
+
+def _predict(sm, ctx, t_hit, p=P_HIT, v=V_IN):
+    sm.valid_input.FixValue(ctx, [0.0 if t_hit is None else 1.0])
+    sm.t_hit_input.FixValue(ctx, [0.0 if t_hit is None else t_hit])
+    sm.p_WHit_input.FixValue(ctx, p)
+    sm.v_WHit_input.FixValue(ctx, v)
+
+
+def _tick(sm, ctx, t):
+    ctx.SetTime(t)
+    sm.ExecuteForcedEvents(ctx)
+    return sm.stage(ctx)
+
+
+def _desired(sm, ctx):
+    x = sm.desired_state_output.Eval(ctx)
+    return x[:7], x[7:], sm.desired_acceleration_output.Eval(ctx)
+
+
+def test_a_full_stroke_goes_through_the_four_stages():
+    sm, ctx = _machine()
+    t_hit = 1.5
+    _predict(sm, ctx, t_hit)
+    assert _tick(sm, ctx, 0.5) is Stage.AWAITING              # t_hp 1.0 > 0.35 + 0.35
+    assert _tick(sm, ctx, 0.80) is Stage.PREPARATION          # t_hp 0.70
+    assert sm.stage_output.Eval(ctx)[0] == 1.0
+    assert _tick(sm, ctx, 1.14) is Stage.PREPARATION          # t_hp 0.36
+    assert _tick(sm, ctx, 1.15) is Stage.HITTING              # t_hp 0.35
+    plan = sm.plan(ctx)
+    assert plan.segment.t1 == pytest.approx(t_hit)
+    # at the hitting time the reference is the planned hitting state
+    ctx.SetTime(t_hit)
+    q, qd, _ = _desired(sm, ctx)
+    np.testing.assert_allclose(q, plan.hit.q_hit, atol=1e-9)
+    np.testing.assert_allclose(qd, plan.hit.qd_hit, atol=1e-9)
+    out = sm.planned_hit_output.Eval(ctx)
+    assert out[PLANNED_HIT_LAYOUT["valid"]][0] == 1.0
+    assert out[PLANNED_HIT_LAYOUT["t_hit"]][0] == pytest.approx(t_hit)
+    np.testing.assert_allclose(out[PLANNED_HIT_LAYOUT["q_hit"]], plan.hit.q_hit)
+    _predict(sm, ctx, None)                                    # the ball was hit
+    assert _tick(sm, ctx, t_hit + 0.002) is Stage.FINISHING
+    fin = sm.plan(ctx).segment
+    assert fin.t0 == pytest.approx(t_hit)
+    np.testing.assert_allclose(fin.end()[0], STROKES[StrokeKind.FOREHAND].finish, atol=1e-9)
+    assert _tick(sm, ctx, t_hit + 0.3) is Stage.FINISHING
+    assert _tick(sm, ctx, fin.t1 + 0.002) is Stage.AWAITING
+    np.testing.assert_allclose(sm.plan(ctx).segment.end()[0], READY, atol=1e-9)
+    assert not np.any(sm.planned_hit_output.Eval(ctx))
+
+
+def test_reference_is_continuous_across_transitions():
+    sm, ctx = _machine()
+    _predict(sm, ctx, 1.5)
+    for t in (0.8, 1.15):
+        ctx.SetTime(t)
+        before = _desired(sm, ctx)
+        sm.ExecuteForcedEvents(ctx)
+        after = _desired(sm, ctx)
+        for a, b in zip(before, after):
+            np.testing.assert_allclose(a, b, atol=1e-9)
+    # one 2 ms step past the hit: hitting (end acceleration held) vs finishing (a quintic from the
+    # same state at t_hit) agree to second order in the step
+    ctx.SetTime(1.502)
+    before = _desired(sm, ctx)
+    sm.ExecuteForcedEvents(ctx)
+    assert sm.stage(ctx) is Stage.FINISHING
+    after = _desired(sm, ctx)
+    jerk = np.max(np.abs(6 * sm.plan(ctx).segment.alpha[3]))
+    np.testing.assert_allclose(before[0], after[0], atol=jerk * 0.002**3)
+    np.testing.assert_allclose(before[1], after[1], atol=jerk * 0.002**2)
+    np.testing.assert_allclose(before[2], after[2], atol=jerk * 0.002 * 1.01)
+
+
+def test_preparation_moves_to_the_backswing_of_the_region_s_stroke():
+    for x, kind in ((-0.6, StrokeKind.FOREHAND_WIDE), (0.5, StrokeKind.BACKHAND)):
+        sm, ctx = _machine()
+        _predict(sm, ctx, 1.5, p=np.array([x, -0.15, -0.5]))
+        assert _tick(sm, ctx, 0.8) is Stage.PREPARATION
+        seg = sm.plan(ctx).segment
+        np.testing.assert_allclose(seg.end()[0], STROKES[kind].backswing, atol=1e-9)
+        assert seg.t1 == pytest.approx(1.5 - 0.35)
+
+
+def test_hitting_stage_duration_is_clamped():
+    cfg = StageMachineConfig()
+    assert cfg.hitting_duration(0.1) == 0.25
+    assert cfg.hitting_duration(0.3) == 0.3
+    assert cfg.hitting_duration(0.9) == 0.35
+    # a re-plan that moves the impact later than 0.35 s after the stage's start is clamped
+    sm, ctx = _machine()
+    _predict(sm, ctx, 1.0)
+    assert _tick(sm, ctx, 0.7) is Stage.HITTING               # straight from awaiting, t_hp 0.3
+    _predict(sm, ctx, 1.2)
+    _tick(sm, ctx, 0.8)
+    assert sm.plan(ctx).replans == 1
+    assert sm.plan(ctx).segment.t1 == pytest.approx(0.7 + 0.35)
+    # ... and one that moves it earlier than 0.25 s after the start
+    sm, ctx = _machine()
+    _predict(sm, ctx, 1.0)
+    _tick(sm, ctx, 0.7)
+    _predict(sm, ctx, 0.92)
+    _tick(sm, ctx, 0.72)
+    assert sm.plan(ctx).segment.t1 == pytest.approx(0.7 + 0.25)
+
+
+def test_refuses_below_the_minimum_hitting_time():
+    planner = StubPlanner()
+    sm, ctx = _machine(planner)
+    _predict(sm, ctx, 1.2)
+    q_before = _desired(sm, ctx)[0]
+    assert _tick(sm, ctx, 1.0) is Stage.AWAITING              # t_hp 0.2 < 0.25: let it go
+    assert sm.plan(ctx).refusals == 1 and not planner.calls
+    np.testing.assert_allclose(_desired(sm, ctx)[0], q_before)
+    assert _tick(sm, ctx, 1.05) is Stage.AWAITING             # same ball: not tried again
+    assert sm.plan(ctx).refusals == 1
+    # a prediction that jumps below 0.25 s during preparation also refuses, back to rest
+    sm, ctx = _machine(planner)
+    _predict(sm, ctx, 1.5)
+    assert _tick(sm, ctx, 0.8) is Stage.PREPARATION
+    _predict(sm, ctx, 1.2)
+    assert _tick(sm, ctx, 1.0) is Stage.AWAITING
+    np.testing.assert_allclose(sm.plan(ctx).segment.end()[0], READY, atol=1e-9)
+
+
+def test_refuses_when_no_hit_can_be_planned():
+    planner = StubPlanner(refuse=True)
+    sm, ctx = _machine(planner)
+    _predict(sm, ctx, 1.5)
+    _tick(sm, ctx, 0.8)
+    assert _tick(sm, ctx, 1.15) is Stage.AWAITING
+    plan = sm.plan(ctx)
+    assert plan.refusals == 1 and "stub refuses" in plan.last_reason and plan.hit is None
+    assert _tick(sm, ctx, 1.16) is Stage.AWAITING
+    assert len(planner.calls) == 1                             # the refused ball is not re-planned
+
+
+def test_replanning_stops_100_ms_before_the_impact():
+    planner = StubPlanner()
+    sm, ctx = _machine(planner)
+    _predict(sm, ctx, 1.5)
+    _tick(sm, ctx, 0.8)
+    _tick(sm, ctx, 1.15)
+    assert len(planner.calls) == 1
+    _predict(sm, ctx, 1.5, p=P_HIT + [0.02, 0, 0])
+    _tick(sm, ctx, 1.38)                                       # 120 ms before: re-planned
+    assert len(planner.calls) == 2 and sm.plan(ctx).replans == 1
+    np.testing.assert_allclose(sm.plan(ctx).hit.p_WHit, P_HIT + [0.02, 0, 0])
+    _tick(sm, ctx, 1.382)                                      # unchanged prediction: no re-plan
+    assert len(planner.calls) == 2
+    _predict(sm, ctx, 1.5, p=P_HIT + [0.04, 0, 0])
+    _tick(sm, ctx, 1.41)                                       # 90 ms before: too late
+    assert len(planner.calls) == 2 and sm.plan(ctx).replans == 1
+    np.testing.assert_allclose(sm.plan(ctx).hit.p_WHit, P_HIT + [0.02, 0, 0])
+    # the re-planned segment ends at the new hitting state
+    ctx.SetTime(1.5)
+    np.testing.assert_allclose(_desired(sm, ctx)[0], sm.plan(ctx).hit.q_hit, atol=1e-9)
+
+
+def test_lost_prediction_during_preparation_returns_to_rest():
+    sm, ctx = _machine()
+    _predict(sm, ctx, 1.5)
+    assert _tick(sm, ctx, 0.8) is Stage.PREPARATION
+    _predict(sm, ctx, None)
+    assert _tick(sm, ctx, 0.9) is Stage.AWAITING
+    np.testing.assert_allclose(sm.plan(ctx).segment.end()[0], READY, atol=1e-9)
+
+
+def test_starts_from_the_measured_arm_state():
+    sm = StageMachine(StubPlanner())
+    ctx = sm.CreateDefaultContext()
+    q0 = READY + 0.2
+    sm.arm_state_input.FixValue(ctx, np.concatenate([q0, np.zeros(7)]))
+    _predict(sm, ctx, None)
+    from pydrake.systems.analysis import Simulator
+    sim = Simulator(sm, ctx)
+    sim.Initialize()
+    np.testing.assert_allclose(_desired(sm, ctx)[0], q0, atol=1e-12)
+    sim.AdvanceTo(1.0)
+    np.testing.assert_allclose(_desired(sm, ctx)[0], READY, atol=1e-9)
+
+
+def test_config_checks():
+    with pytest.raises(ConfigError, match="hitting_duration_min"):
+        StageMachineConfig(hitting_duration_min=0.4, hitting_duration_max=0.35)
+    with pytest.raises(ConfigError, match="replan_cutoff"):
+        StageMachineConfig(replan_cutoff=-0.1)
+
+
+def test_with_the_real_planner_the_stroke_meets_the_ball_at_the_planned_state():
+    from tabletennis.planning.ik import HittingIK
+    from tabletennis.planning.planner import HitPlanner
+
+    sm, ctx = _machine(planner=HitPlanner())
+    _predict(sm, ctx, 1.5, p=np.array([0.1, -0.15, -0.45]), v=np.array([0.2, 4.8, -0.4]))
+    _tick(sm, ctx, 0.8)
+    assert _tick(sm, ctx, 1.15) is Stage.HITTING, sm.plan(ctx).last_reason
+    hit = sm.plan(ctx).hit
+    ik = HittingIK()
+    ctx.SetTime(1.5)
+    q, qd, _ = _desired(sm, ctx)
+    p_WR, z_WR = ik.racket_pose(q)
+    assert np.linalg.norm(p_WR - hit.p_WHit) < 2e-3
+    np.testing.assert_allclose(ik.racket_jacobian(q) @ qd, hit.v_WRacket, atol=1e-6)
+    assert z_WR @ hit.n_WRacket > np.cos(0.021)
