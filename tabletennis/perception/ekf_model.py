@@ -1,0 +1,192 @@
+"""The ball filter's process and measurement models, with analytic Jacobians. Pure numpy.
+
+Process model (thesis section 2.3.2): the spin-free flight of Eq. (2.1) in its symplectic Euler form,
+from `tabletennis.ball.flight.symplectic_euler_step`,
+
+    v+ = v + a(v) h,   p+ = p + v+ h,   a(v) = g - C |v| v,
+
+split into equal steps h <= max_step over a prediction interval, and the thesis's table bounce
+v' = eps_T v, eps_T = [e_Tx, e_Ty, -e_Tz] (`tabletennis.ball.impact.table_bounce`, THESIS law), applied
+at the instant inside a step at which the ball's centre, moving on that step's straight segment
+p + s v+, reaches the contact height z_c = table_top_z + radius over the table.
+
+Jacobians (state x = [p, v], 6):
+  * a plain step: dv+/dv = M = I + h A(v), A = da/dv = -C (|v| I + v v^T / |v|);
+    F = [[I, h M], [0, M]].
+  * a step with a bounce at tau = (z_c - p_z) / v+_z, contact point p_c = p + tau v+, after which the
+    ball moves with E v+ (E = diag(e_Tx, e_Ty, -e_Tz)) for the rest h - tau:
+        p_end = p + tau (I - E) v+ + h E v+,   v_end = E v+,
+        dtau/dp = -e_z^T / v+_z,   dtau/dv+ = -tau e_z^T / v+_z,
+        dp_end/dp  = I + (I - E) v+ dtau/dp,
+        dp_end/dv+ = tau (I - E) + h E + (I - E) v+ dtau/dv+,   dv_end/dv+ = E,
+    chained with dv+/dv = M. Exact for this discrete map (tests check both against finite
+    differences), except on the measure-zero set where the bounce appears or disappears.
+
+Measurement model: the camera measures the position, z = H x, H = [I 0].
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from tabletennis.ball.flight import acceleration, symplectic_euler_step
+from tabletennis.ball.impact import table_bounce
+from tabletennis.ball.params import BallParams, ImpactLaw, SurfaceCoefficients
+from tabletennis.errors import TableTennisError
+from tabletennis.frames import SceneConfig
+
+#: The measurement matrix: the camera sees the ball's position.
+H_POSITION = np.hstack([np.eye(3), np.zeros((3, 3))])
+
+
+class EstimatorError(TableTennisError, ValueError):
+    """Bad input to the ball filter's models (wrong shape, non-finite values, negative time)."""
+
+
+@dataclass(frozen=True)
+class Transition:
+    """One prediction: the state after it, its Jacobian, and the table bounce inside it (if any)."""
+
+    x: np.ndarray            # (6,) [p, v] at the end of the interval
+    F: np.ndarray            # (6, 6) d x / d x0
+    bounced: bool
+    t_bounce: float | None   # time of the bounce after the interval's start [s]
+    p_bounce: np.ndarray | None
+
+
+class FilterDynamics:
+    """The spin-free discrete flight of Eq. (2.1) with the table bounce, and its Jacobian.
+
+    Parameters
+    ----------
+    ball : BallParams
+        Flight constants; Magnus lift is switched off here whatever the flag says (the thesis's
+        filter neglects spin).
+    table : SurfaceCoefficients
+        The table's thesis-law factors (normal_restitution e_Tz, tangential_factor e_Tx = e_Ty).
+    scene : SceneConfig
+        Where the table is.
+    max_step : float
+        Largest symplectic Euler step [s].
+    """
+
+    def __init__(self, ball: BallParams, table: SurfaceCoefficients, scene: SceneConfig,
+                 max_step: float):
+        if not (math.isfinite(max_step) and max_step > 0):
+            raise EstimatorError(f"FilterDynamics.max_step must be positive, got {max_step!r}")
+        self.ball = dataclasses.replace(ball, magnus=False)
+        self.table = table
+        self.scene = scene
+        self.max_step = float(max_step)
+        self.z_contact = scene.table_top_z + self.ball.radius
+        e_t, e_n = table.tangential_factor, table.normal_restitution
+        self.E = np.diag([e_t, e_t, -e_n])
+        self._I_E = np.eye(3) - self.E
+
+    def drag_jacobian(self, v: np.ndarray) -> np.ndarray:
+        """A = d a / d v of a(v) = g - C |v| v, (3, 3)."""
+        speed = math.sqrt(float(v @ v))
+        if speed < 1e-12:
+            return np.zeros((3, 3))
+        return -self.ball.drag_C * (speed * np.eye(3) + np.outer(v, v) / speed)
+
+    def _over_table(self, p: np.ndarray) -> bool:
+        s = self.scene
+        return (abs(float(p[0])) <= 0.5 * s.table_width
+                and s.y_opponent_end <= float(p[1]) <= s.y_robot_end)
+
+    def step(self, x: np.ndarray, h: float, with_jacobian: bool = True
+             ) -> tuple[np.ndarray, np.ndarray | None, float | None, np.ndarray | None]:
+        """One symplectic Euler step of length h: (x+, F or None, tau of a bounce or None, p_c)."""
+        p, v = x[:3], x[3:]
+        p1, v1 = symplectic_euler_step(p, v, h, self.ball)
+        F = None
+        if with_jacobian:
+            M = np.eye(3) + h * self.drag_jacobian(v)
+        zc = self.z_contact
+        if p[2] >= zc > p1[2] and v1[2] < 0.0:
+            tau = (zc - float(p[2])) / float(v1[2])
+            p_c = p + tau * v1
+            if self._over_table(p_c):
+                v2 = table_bounce(v1, np.zeros(3), self.table, ImpactLaw.THESIS, self.ball)[0]
+                p_end = p_c + (h - tau) * v2
+                if with_jacobian:
+                    ez = np.array([0.0, 0.0, 1.0])
+                    dtau_dp = -ez / float(v1[2])
+                    dtau_dv1 = -tau * ez / float(v1[2])
+                    w = self._I_E @ v1
+                    dp_dp = np.eye(3) + np.outer(w, dtau_dp)
+                    dp_dv1 = tau * self._I_E + h * self.E + np.outer(w, dtau_dv1)
+                    F = np.zeros((6, 6))
+                    F[:3, :3] = dp_dp
+                    F[:3, 3:] = dp_dv1 @ M
+                    F[3:, 3:] = self.E @ M
+                return np.concatenate([p_end, v2]), F, tau, p_c
+        if with_jacobian:
+            F = np.eye(6)
+            F[:3, 3:] = h * M
+            F[3:, 3:] = M
+        return np.concatenate([p1, v1]), F, None, None
+
+    def transition(self, x: np.ndarray, dt: float, with_jacobian: bool = True) -> Transition:
+        """Predicts the state dt >= 0 seconds ahead, through at most one table bounce per step."""
+        x = np.asarray(x, dtype=float)
+        if x.shape != (6,) or not np.all(np.isfinite(x)):
+            raise EstimatorError(f"filter state must be 6 finite numbers [p, v], got {x!r}")
+        if not (math.isfinite(dt) and dt >= 0.0):
+            raise EstimatorError(f"prediction interval must be a non-negative time, got {dt!r}")
+        F_total = np.eye(6)
+        if dt == 0.0:
+            return Transition(x.copy(), F_total, False, None, None)
+        n = max(1, math.ceil(dt / self.max_step - 1e-9))
+        h = dt / n
+        bounced, t_b, p_b = False, None, None
+        for k in range(n):
+            x, F, tau, p_c = self.step(x, h, with_jacobian)
+            if with_jacobian:
+                F_total = F @ F_total
+            if tau is not None and not bounced:
+                bounced, t_b, p_b = True, k * h + tau, p_c
+        return Transition(x, F_total if with_jacobian else None, bounced, t_b, p_b)
+
+
+def process_noise(dt: float, acceleration_psd: float) -> np.ndarray:
+    """Q (6, 6) of white acceleration noise of spectral density q over dt, the same on each axis."""
+    q = acceleration_psd
+    I = np.eye(3)
+    return q * np.block([[dt ** 3 / 3.0 * I, dt ** 2 / 2.0 * I],
+                         [dt ** 2 / 2.0 * I, dt * I]])
+
+
+def mahalanobis_sq(innovation: np.ndarray, S: np.ndarray) -> float:
+    """d^2 = y^T S^-1 y of an innovation y with covariance S."""
+    y = np.asarray(innovation, dtype=float)
+    return float(y @ np.linalg.solve(S, y))
+
+
+def initial_state(z: np.ndarray, t: np.ndarray, ball: BallParams, R: np.ndarray,
+                  velocity_std: float) -> tuple[np.ndarray, np.ndarray]:
+    """A track's first state and covariance from measurements z (k >= 2, 3) at times t (k,).
+
+    The state refers to the last measurement's time: p = z_last, v = the chord velocity between the
+    first and last measurements, moved to the last time by half the chord's duration of drag and
+    gravity, a(v) T / 2 (exact for constant acceleration). Covariance: the chord's propagation of the
+    measurement noise R (p: R, v: 2 R / T^2, cross R / T) plus velocity_std^2 on the velocity.
+    """
+    z = np.asarray(z, dtype=float)
+    t = np.asarray(t, dtype=float)
+    T = float(t[-1] - t[0])
+    if not T > 0.0:
+        raise EstimatorError(f"initial_state needs increasing measurement times, got {t!r}")
+    v_chord = (z[-1] - z[0]) / T
+    v = v_chord + 0.5 * T * acceleration(v_chord, np.zeros(3), ball)
+    P = np.zeros((6, 6))
+    P[:3, :3] = R
+    P[:3, 3:] = R / T
+    P[3:, :3] = R / T
+    P[3:, 3:] = 2.0 * R / T ** 2 + velocity_std ** 2 * np.eye(3)
+    return np.concatenate([z[-1], v]), P

@@ -1,0 +1,111 @@
+"""The chain in the spin-free world: camera -> EKF -> predictor against the plant's own ball.
+
+One seeded session per camera setting (the default, and a much worse camera); each serve is checked
+10 frames after its launch (the estimate) and 300 ms before it reaches the hitting plane (the
+prediction against the plant ball's actual crossing, interpolated between 2 ms steps).
+"""
+
+import numpy as np
+import pytest
+
+from tabletennis.ball.model import BallModel, PlaneCrossing
+from tabletennis.control.controller import add_arm_controller, hold_posture
+from tabletennis.control.postures import READY
+from tabletennis.frames import HittingPlaneConfig
+from tabletennis.perception.config import CAMERA_PERIOD, PerceptionConfig, VisionConfig
+from tabletennis.perception.pipeline import add_perception
+from tabletennis.world.config import WorldConfig
+from tabletennis.world.launcher import Launcher, LauncherConfig
+from tabletennis.world.world import World
+
+SERVES = 6
+PLANE = HittingPlaneConfig()
+
+
+def session(vision: VisionConfig):
+    config = WorldConfig()
+    world = World(config)
+    hold_posture(world.builder, add_arm_controller(world.builder, world), READY)
+    chain = add_perception(world.builder, world, PerceptionConfig(vision=vision))
+    world.finalize()
+    world.set_arm_state(READY)
+    # The chapter-3 target area: every serve crosses the hitting plane above the table's height.
+    launcher = Launcher(LauncherConfig(seed=11, target_size=(1.1, 0.3), serve_interval=(1.6, 2.0)),
+                        scene=config.scene, ball=config.ball, impacts=config.impacts)
+    serves = launcher.serves(SERVES)
+    for s in serves:
+        world.schedule_launch(s.launch)
+    root = world.simulator.get_context()
+    est, pred = chain.estimator, chain.predictor
+    ec, pc = est.GetMyContextFromRoot(root), pred.GetMyContextFromRoot(root)
+    reference = BallModel(config.ball, config.impacts, config.scene, max_step=1e-3)
+    rows = []
+    for s in serves:
+        row = {}
+        # 10 frames after the launch (+ the camera's one frame of latency and the filter's delay).
+        world.advance_to(s.t_launch + 11 * CAMERA_PERIOD + 1e-3)
+        t_est = est.GetOutputPort("t_estimate").Eval(ec)[0]
+        x = est.GetOutputPort("x_hat").Eval(ec)
+        true = reference.simulate(s.launch, t_est).final
+        row["has_track"] = est.GetOutputPort("has_track").Eval(ec)[0]
+        row["track_at_start"] = est.GetOutputPort("track_id").Eval(ec)[0]
+        row["pos_err"] = np.linalg.norm(x[:3] - true.p)
+        row["vel_err"] = np.linalg.norm(x[3:] - true.v)
+        # When the ball will reach the plane (only to know when to look).
+        t_plane = reference.simulate(s.launch, s.t_launch + 3.0,
+                                     planes=(PlaneCrossing("hp", 1, PLANE.y),),
+                                     stop_on=("hp", "floor")).final.t
+        world.advance_to(t_plane - 0.3)
+        row["valid"] = pred.GetOutputPort("valid").Eval(pc)[0]
+        row["t_hit"] = pred.GetOutputPort("t_hit").Eval(pc)[0]
+        row["p_hit"] = pred.GetOutputPort("p_WHit").Eval(pc).copy()
+        row["track_id"] = est.GetOutputPort("track_id").Eval(ec)[0]
+        prev = world.ball_state_at_now()
+        while True:
+            world.advance_to(world.time + config.event.time_step)
+            cur = world.ball_state_at_now()
+            if cur.p[1] >= PLANE.y:
+                break
+            prev = cur
+        a = (PLANE.y - prev.p[1]) / (cur.p[1] - prev.p[1])
+        row["t_cross"] = prev.t + a * (cur.t - prev.t)
+        row["p_cross"] = prev.p + a * (cur.p - prev.p)
+        rows.append(row)
+    return rows
+
+
+@pytest.fixture(scope="module")
+def default_camera():
+    return session(VisionConfig(seed=1))
+
+
+@pytest.fixture(scope="module")
+def bad_camera():
+    return session(VisionConfig(seed=2, dropout_probability=0.2, outlier_probability=0.05))
+
+
+def test_estimate_after_ten_frames(default_camera):
+    rows = default_camera
+    assert all(r["has_track"] == 1.0 for r in rows)
+    noise_rms = np.linalg.norm(VisionConfig().noise_std)
+    assert np.sqrt(np.mean([r["pos_err"] ** 2 for r in rows])) < noise_rms
+    assert np.sqrt(np.mean([r["vel_err"] ** 2 for r in rows])) < 0.1
+
+
+@pytest.mark.parametrize("camera", ["default_camera", "bad_camera"])
+def test_hit_point_300_ms_ahead_within_2_cm_and_10_ms(camera, request):
+    for r in request.getfixturevalue(camera):
+        assert r["valid"] == 1.0
+        assert abs(r["t_hit"] - r["t_cross"]) < 0.010
+        assert np.linalg.norm(r["p_hit"] - r["p_cross"]) < 0.02
+
+
+@pytest.mark.parametrize("camera", ["default_camera", "bad_camera"])
+def test_every_serve_is_picked_up_and_its_track_never_breaks(camera, request):
+    # The track a serve had 10 frames after its launch is the one it has 300 ms before the plane
+    # (dropouts and outliers never broke it), and each serve started a new one. (Between serves a
+    # ball deflected by the arm or bouncing off the floor may be tracked too.)
+    rows = request.getfixturevalue(camera)
+    assert all(r["track_at_start"] == r["track_id"] for r in rows)
+    ids = [r["track_id"] for r in rows]
+    assert ids[0] >= 1.0 and all(b > a for a, b in zip(ids, ids[1:]))
