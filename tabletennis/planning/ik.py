@@ -13,7 +13,8 @@ constructor argument in Drake) is removed and added again, which costs a few mic
 
 Joint velocities at the hit: qd = W^-1 J^T (J W^-1 J^T)^-1 v_WRacket, the W-weighted pseudo-inverse of
 the racket centre's translational Jacobian (Eq. 2.7's weighting): the racket velocity with the smallest
-weighted joint speed. A solution is refused (IKResult.success False, with the reason) when SNOPT
+weighted joint speed. If that exceeds a joint's speed limit, the same least-weighted-speed problem is
+solved as a QP with the limits as bounds (the 4-D null space of the 3 x 7 Jacobian often has room). A solution is refused (IKResult.success False, with the reason) when SNOPT
 fails, a constraint is violated beyond its tolerance, a joint speed exceeds its limit, or a link point
 (elbow, wrist, flange, blade centre) is over the table below its top: the planner never executes it.
 """
@@ -26,7 +27,7 @@ import numpy as np
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.solvers import SnoptSolver
+from pydrake.solvers import MathematicalProgram, SnoptSolver, Solve
 
 from tabletennis.config import require_nonnegative, require_positive
 from tabletennis.errors import ConfigError, TableTennisError
@@ -41,16 +42,18 @@ _CLEARANCE_FRAMES = ("wam_link_4", "wam_link_5", "wam_flange")
 class IKConfig:
     """Settings of the hitting IK. Units: m, rad, rad/s.
 
-    weights: Eq. 2.4's W, one weight per joint: the base and shoulder joints (J1, J2), which move the
-        heavy links, are weighted most, the wrist least, as a human keeps the shoulder near its
-        comfortable pose and uses the wrist to orient the racket.
+    weights: Eq. 2.4's W, one weight per joint, also the weighting of the joint-velocity
+        pseudo-inverse (Eq. 2.7). The WAM's wrist (J5-J7) has 1-4 N m of torque against 30-125 N m
+        for J1-J4 (models/), so the wrist is weighted 4x: the IK keeps it near the comfort posture
+        and the hit's speed comes from the strong joints. (A first choice that weighted the wrist
+        least, as a human would, had the wrist saturate and miss balls in the closed loop.)
     position_tolerance: 1 mm (drake-notes.md's prototype); normal_tolerance 0.02 rad.
     limit_margin: joint limits shrunk by this much (the controller tracks with some error).
     velocity_fraction: the hit's joint speeds must stay below this fraction of the WAM's limits.
     table_clearance: link points over the table must stay this far above its top.
     """
 
-    weights: tuple[float, ...] = (4.0, 4.0, 2.0, 2.0, 1.0, 1.0, 0.5)
+    weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 4.0, 4.0, 4.0)
     position_tolerance: float = 0.001
     normal_tolerance: float = 0.02
     limit_margin: float = 0.1
@@ -135,6 +138,24 @@ class HittingIK:
         A = J @ self._Winv @ J.T
         return self._Winv @ J.T @ np.linalg.solve(A, np.asarray(v_WRacket, dtype=float))
 
+    def bounded_joint_velocities(self, q, v_WRacket) -> np.ndarray | None:
+        """The same least weighted joint velocity with |qd| <= the speed limits (a small QP), or
+        None when no joint velocity inside the limits gives the racket that velocity. Used when the
+        pseudo-inverse's answer exceeds a limit: the null space often has room to spare."""
+        J = self.racket_jacobian(q)
+        prog = MathematicalProgram()
+        qd = prog.NewContinuousVariables(7, "qd")
+        prog.AddQuadraticCost(2.0 * self.W, np.zeros(7), qd, is_convex=True)
+        prog.AddLinearEqualityConstraint(J, np.asarray(v_WRacket, dtype=float), qd)
+        prog.AddBoundingBoxConstraint(-self.v_max, self.v_max, qd)
+        result = Solve(prog)
+        if not result.is_success():
+            return None
+        x = result.GetSolution(qd)
+        if np.max(np.abs(J @ x - v_WRacket)) > 1e-6 or np.any(np.abs(x) > self.v_max + 1e-6):
+            return None
+        return x
+
     def table_violation(self, q) -> str:
         """'' if every checked link point is clear of the table, else which one is not."""
         s = self.scene
@@ -197,8 +218,11 @@ class HittingIK:
         qd = np.zeros(7)
         if v_WRacket is not None:
             qd = self.joint_velocities(q, v_WRacket)
-            over = np.abs(qd) > self.v_max
-            if np.any(over):
+            if np.any(np.abs(qd) > self.v_max):
+                bounded = self.bounded_joint_velocities(q, v_WRacket)
+                if bounded is not None:
+                    qd = bounded
+            if np.any(np.abs(qd) > self.v_max):
                 k = int(np.argmax(np.abs(qd) / self.v_max))
                 return IKResult(False, q, f"joint {k + 1} speed {qd[k]:.2f} rad/s exceeds "
                                 f"{self.v_max[k]:.2f}", e_p, e_n, qd)

@@ -11,9 +11,12 @@ lowest cost kept): the comfort posture is the IK solution for the blade centre a
 centre hitting point (x = -0.55 / -0.05 / 0.50, y = -0.15, z = -0.50) with the blade facing the
 opponent, 8.5 degrees up, with its comfort cost pulling towards the middle of every joint's range and
 the joint limits shrunk by the largest margin that stayed feasible (0.9 / 0.6 / 0.9 rad): the thesis's
-"distance to the joint limits as large as possible". The backswing moves the blade 0.25 m back
-(towards the robot) and 0.2 m outwards, the finish 0.12 m forwards, 0.2 m up and 0.3 m across the
-body, each the IK solution nearest the comfort posture (limits shrunk by at least 0.7 rad). Every
+"distance to the joint limits as large as possible". The backswing moves the blade 0.22 m back
+(towards the robot) and 0.15 m outwards, the finish 0.12 m forwards, 0.2 m up and 0.3 m across the
+body, blade normal within 0.25 rad of the opponent's direction, each the IK solution nearest the
+comfort posture with weights (1, 1, 2, 1, 10, 10, 10) (limits shrunk by 0.5 rad): the WAM's
+wrist has little torque, and a first library whose backswing turned the wrist by 1.3 rad missed balls
+in the closed loop because the wrist could not follow in the 0.25-0.35 s hitting stage. Every
 posture keeps the elbow, wrist and blade above the table top or behind the end line
 (tests/planning/test_strokes.py checks these facts on the stored numbers). The rest posture of every
 stroke is `control.postures.READY` (racket before the robot, behind the end line), where the awaiting
@@ -59,24 +62,24 @@ def _a(*v: float) -> np.ndarray:
 STROKES: dict[StrokeKind, Stroke] = {
     StrokeKind.FOREHAND_WIDE: Stroke(
         StrokeKind.FOREHAND_WIDE, rest=READY,
-        backswing=_a(1.16, 0.52, 0.90, 1.89, -1.87, 0.51, 0.31),
+        backswing=_a(1.17, 0.37, 0.52, 1.93, -1.85, -0.13, 0.21),
         comfort=_a(0.50, 0.20, 0.70, 2.16, -1.94, -0.32, 0.12),
-        finish=_a(0.31, 0.43, 0.24, 2.30, -2.73, -0.70, 0.20),
-        p_WComfort=_a(-0.55, -0.15, -0.50), p_WBackswing=_a(-0.75, 0.10, -0.50),
+        finish=_a(-0.07, 0.41, 0.61, 2.56, -2.20, -0.32, -0.10),
+        p_WComfort=_a(-0.55, -0.15, -0.50), p_WBackswing=_a(-0.70, 0.07, -0.50),
         p_WFinish=_a(-0.25, -0.27, -0.30)),
     StrokeKind.FOREHAND: Stroke(
         StrokeKind.FOREHAND, rest=READY,
-        backswing=_a(1.19, -0.39, 0.41, 2.40, -2.76, -0.74, 1.38),
+        backswing=_a(0.72, -0.56, 0.10, 2.58, -2.37, -1.02, 0.23),
         comfort=_a(1.11, -0.56, -0.98, 2.45, -2.80, -1.00, 0.08),
-        finish=_a(0.14, 0.58, -0.94, 2.30, -3.07, -0.64, -0.85),
-        p_WComfort=_a(-0.05, -0.15, -0.50), p_WBackswing=_a(-0.25, 0.10, -0.50),
+        finish=_a(1.52, -0.90, -2.04, 2.04, -3.28, -1.10, -0.10),
+        p_WComfort=_a(-0.05, -0.15, -0.50), p_WBackswing=_a(-0.20, 0.07, -0.50),
         p_WFinish=_a(0.25, -0.27, -0.30)),
     StrokeKind.BACKHAND: Stroke(
         StrokeKind.BACKHAND, rest=READY,
-        backswing=_a(-1.33, 0.46, -0.61, 1.55, -2.70, -0.70, -2.10),
+        backswing=_a(-1.18, 0.37, -0.53, 1.71, -3.32, -0.60, -1.36),
         comfort=_a(-0.46, 0.22, -0.83, 1.92, -3.27, -0.70, -1.19),
-        finish=_a(-0.22, 0.46, -0.47, 2.27, -3.08, -0.80, -0.72),
-        p_WComfort=_a(0.50, -0.15, -0.50), p_WBackswing=_a(0.70, 0.10, -0.50),
+        finish=_a(-0.03, 0.47, -0.69, 2.30, -3.05, -0.74, -1.03),
+        p_WComfort=_a(0.50, -0.15, -0.50), p_WBackswing=_a(0.65, 0.07, -0.50),
         p_WFinish=_a(0.20, -0.27, -0.30)),
 }
 

@@ -1,0 +1,136 @@
+"""Latency and accuracy of the biomimetic planner's hit solve over the hitting plane.
+
+A seeded grid of hitting points covering the hitting plane (HittingPlaneConfig: x in [-0.9, 0.9],
+z in [-0.85, -0.15] at y = -0.15), each with a seeded incoming velocity (vx U[-0.5, 0.5], vy U[3.5, 5.5],
+vz U[-1.5, 0.5] m/s: balls after their bounce, flying towards the robot) and a target and net height from
+the default UniformStrategy. Per point:
+
+  * vhp: the virtual hitting point solve (ballistic system + shooting with the full ball model), timed;
+    its return is flown again with the reference model (table and net as surfaces) and the landing and
+    net-height errors measured there;
+  * ik: the comfort-posture IK of the region's stroke, first cold (from the comfort posture), then
+    warm-started from that solution for the hitting point moved by 1 cm (the stage machine's re-plan);
+    the warm solves are the timed figure (the issue's goal: median under 3 ms with SNOPT);
+  * reachability: whether ANY posture puts the blade there with that normal inside the joint limits and
+    clear of the table (the same IK without the comfort cost's influence, from 20 seeded random
+    starts); ik_success_rate = successes of the planner's IK / reachable points;
+  * the hit's joint speeds (weighted pseudo-inverse) against the WAM's limits: reported as
+    velocity_refused (points whose IK succeeded but whose racket speed the arm cannot reach).
+
+    .venv/bin/python benchmarks/planner_latency.py [--quick] [--nx NX] [--nz NZ] [--seed S]
+
+Last line JSON: {"vhp_ms", "ik_median_ms", "ik_p90_ms", "ik_success_rate", "landing_error_cm",
+"net_error_cm", ...}; vhp_ms is the median solve time, the errors are the largest over the grid.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from tabletennis.ball.model import BallModel, BallState, PlaneCrossing
+from tabletennis.frames import HittingPlaneConfig
+from tabletennis.planning.hitting_point import NoHitSolution, solve_hit
+from tabletennis.planning.ik import HittingIK
+from tabletennis.planning.strategy import StrategyConfig, UniformStrategy
+from tabletennis.planning.strokes import stroke_for
+
+
+def _reachable(ik: HittingIK, p, n, rng, starts: int = 20) -> bool:
+    for _ in range(starts):
+        guess = rng.uniform(ik.q_lo, ik.q_hi)
+        if ik.solve(p, n, guess, guess).success:   # comfort = the guess: any posture will do
+            return True
+    return False
+
+
+def run(*, nx: int = 13, nz: int = 8, seed: int = 0, verbose: bool = True) -> dict:
+    plane = HittingPlaneConfig()
+    model = BallModel()
+    scene = model.scene
+    ik = HittingIK(scene=scene)
+    strategy = UniformStrategy(StrategyConfig(seed=seed), scene)
+    rng = np.random.default_rng(seed)
+    vhp_ms, cold_ms, warm_ms, land_err, net_err = [], [], [], [], []
+    reachable = successes = velocity_refused = no_return = 0
+    k = 0
+    for x in np.linspace(*plane.x_range, nx):
+        for z in np.linspace(*plane.z_range, nz):
+            k += 1
+            p = np.array([x, plane.y, z])
+            i = np.array([rng.uniform(-0.5, 0.5), rng.uniform(3.5, 5.5), rng.uniform(-1.5, 0.5)])
+            target = strategy.choose(k)
+            t0 = time.perf_counter()
+            try:
+                sol = solve_hit(p, i, target, model)
+            except NoHitSolution:
+                no_return += 1
+                continue
+            vhp_ms.append(1e3 * (time.perf_counter() - t0))
+            res = model.simulate(BallState.make(0.0, p, sol.v_WOut), 2.0,
+                                 surfaces=("table", "net"),
+                                 planes=(PlaneCrossing("net", 1, scene.y_net),), max_impacts=1)
+            land_err.append(np.linalg.norm(res.impacts[0].p[:2] - target.p_WTarget[:2])
+                            if res.impacts and res.impacts[0].surface == "table" else np.inf)
+            net_err.append(abs(res.crossings[0].p[2] - target.z_net) if res.crossings else np.inf)
+
+            stroke = stroke_for(p)
+            n = sol.n_WRacket
+            t0 = time.perf_counter()
+            cold = ik.solve(p, n, stroke.comfort)
+            cold_ms.append(1e3 * (time.perf_counter() - t0))
+            ok = cold.success
+            if ok:
+                p2 = p + np.array([0.01, 0.0, 0.01 if z < plane.z_range[1] - 0.01 else -0.01])
+                t0 = time.perf_counter()
+                warm = ik.solve(p2, n, stroke.comfort, cold.q)
+                warm_ms.append(1e3 * (time.perf_counter() - t0))
+                ok = warm.success
+                if ok and not ik.check(cold.q, p, n, sol.v_WRacket).success:
+                    velocity_refused += 1
+            is_reachable = ok or _reachable(ik, p, n, rng)
+            reachable += is_reachable
+            successes += ok and is_reachable
+            if verbose and not ok:
+                print(f"  IK failed at x={x:+.2f} z={z:+.2f} (reachable: {is_reachable}): "
+                      f"{cold.reason}")
+    out = {
+        "vhp_ms": float(np.median(vhp_ms)),
+        "vhp_p90_ms": float(np.percentile(vhp_ms, 90)),
+        "ik_median_ms": float(np.median(warm_ms)),
+        "ik_p90_ms": float(np.percentile(warm_ms, 90)),
+        "ik_cold_median_ms": float(np.median(cold_ms)),
+        "ik_success_rate": successes / max(reachable, 1),
+        "landing_error_cm": 100.0 * float(np.max(land_err)),
+        "net_error_cm": 100.0 * float(np.max(net_err)),
+        "points": nx * nz,
+        "no_return": no_return,
+        "reachable": reachable,
+        "velocity_refused": velocity_refused,
+    }
+    if verbose:
+        print(f"{nx * nz} hitting points, {no_return} without a return, {reachable} reachable; "
+              f"vhp median {out['vhp_ms']:.1f} ms; IK warm median {out['ik_median_ms']:.2f} ms "
+              f"(p90 {out['ik_p90_ms']:.2f}), cold median {out['ik_cold_median_ms']:.2f} ms; "
+              f"IK success {out['ik_success_rate']:.3f}; {velocity_refused} refused for joint "
+              f"speed; worst landing {out['landing_error_cm']:.2f} cm, net "
+              f"{out['net_error_cm']:.2f} cm")
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="a 7 x 5 grid (well under a minute)")
+    ap.add_argument("--nx", type=int, default=13)
+    ap.add_argument("--nz", type=int, default=8)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    nx, nz = (7, 5) if args.quick else (args.nx, args.nz)
+    print(json.dumps(run(nx=nx, nz=nz, seed=args.seed)))
+
+
+if __name__ == "__main__":
+    main()
