@@ -155,9 +155,9 @@ class PredictorConfig:
     """The hitting-plane predictor: rolls the spin-free reference model forward from the estimate.
 
     period, delay: as for the filter; the predictor runs `delay` after it (0.25 ms).
-    max_step: the reference model's RK4 step for the rollout [s] (0.01: a flight to the plane costs
-        tens of steps instead of hundreds; contacts and crossings are still located inside a step,
-        and the rollout differs from the 2 ms model by well under a millimetre, see the tests).
+    max_step: the rollout's RK4 step [s] (0.05: a serve's flight to the plane costs 10-20 steps;
+        the bounce and the crossing are located inside a step, and the rollout stays within a few
+        micrometres of the reference model at 1 ms, see predictor.PredictionModel and the tests).
     horizon: longest rollout [s] (2.0; a serve takes about 1 s from the launcher to the robot).
     min_approach_speed: a ball moving towards the robot (+y) slower than this [m/s] is "not
         approaching" (0.1).
@@ -165,7 +165,7 @@ class PredictorConfig:
 
     period: float = CAMERA_PERIOD
     delay: float = 2.5e-4
-    max_step: float = 0.01
+    max_step: float = 0.05
     horizon: float = 2.0
     min_approach_speed: float = 0.1
 

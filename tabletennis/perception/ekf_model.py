@@ -92,40 +92,47 @@ class FilterDynamics:
         speed = math.sqrt(float(v @ v))
         if speed < 1e-12:
             return np.zeros((3, 3))
-        return -self.ball.drag_C * (speed * np.eye(3) + np.outer(v, v) / speed)
+        return -self.ball.drag_C * (speed * _I3 + np.outer(v, v) / speed)
 
     def _over_table(self, p: np.ndarray) -> bool:
         s = self.scene
         return (abs(float(p[0])) <= 0.5 * s.table_width
                 and s.y_opponent_end <= float(p[1]) <= s.y_robot_end)
 
+    def _bounce_step(self, p, v, p1, v1, h, M):
+        """The step's bounce, if its straight segment p + s v1 reaches z_c over the table:
+        (p_end, v_end, tau, p_c, F_step or None)."""
+        zc = self.z_contact
+        if not (p[2] >= zc > p1[2] and v1[2] < 0.0):
+            return None
+        tau = (zc - float(p[2])) / float(v1[2])
+        p_c = p + tau * v1
+        if not self._over_table(p_c):
+            return None
+        v2 = table_bounce(v1, np.zeros(3), self.table, ImpactLaw.THESIS, self.ball)[0]
+        p_end = p_c + (h - tau) * v2
+        F = None
+        if M is not None:
+            dtau_dp = -_EZ / float(v1[2])
+            dtau_dv1 = -tau * _EZ / float(v1[2])
+            w = self._I_E @ v1
+            F = np.zeros((6, 6))
+            F[:3, :3] = _I3 + np.outer(w, dtau_dp)
+            F[:3, 3:] = (tau * self._I_E + h * self.E + np.outer(w, dtau_dv1)) @ M
+            F[3:, 3:] = self.E @ M
+        return p_end, v2, tau, p_c, F
+
     def step(self, x: np.ndarray, h: float, with_jacobian: bool = True
              ) -> tuple[np.ndarray, np.ndarray | None, float | None, np.ndarray | None]:
         """One symplectic Euler step of length h: (x+, F or None, tau of a bounce or None, p_c)."""
         p, v = x[:3], x[3:]
         p1, v1 = symplectic_euler_step(p, v, h, self.ball)
+        M = _I3 + h * self.drag_jacobian(v) if with_jacobian else None
+        b = self._bounce_step(p, v, p1, v1, h, M)
+        if b is not None:
+            p_end, v2, tau, p_c, F = b
+            return np.concatenate([p_end, v2]), F, tau, p_c
         F = None
-        if with_jacobian:
-            M = np.eye(3) + h * self.drag_jacobian(v)
-        zc = self.z_contact
-        if p[2] >= zc > p1[2] and v1[2] < 0.0:
-            tau = (zc - float(p[2])) / float(v1[2])
-            p_c = p + tau * v1
-            if self._over_table(p_c):
-                v2 = table_bounce(v1, np.zeros(3), self.table, ImpactLaw.THESIS, self.ball)[0]
-                p_end = p_c + (h - tau) * v2
-                if with_jacobian:
-                    ez = np.array([0.0, 0.0, 1.0])
-                    dtau_dp = -ez / float(v1[2])
-                    dtau_dv1 = -tau * ez / float(v1[2])
-                    w = self._I_E @ v1
-                    dp_dp = np.eye(3) + np.outer(w, dtau_dp)
-                    dp_dv1 = tau * self._I_E + h * self.E + np.outer(w, dtau_dv1)
-                    F = np.zeros((6, 6))
-                    F[:3, :3] = dp_dp
-                    F[:3, 3:] = dp_dv1 @ M
-                    F[3:, 3:] = self.E @ M
-                return np.concatenate([p_end, v2]), F, tau, p_c
         if with_jacobian:
             F = np.eye(6)
             F[:3, 3:] = h * M
@@ -133,33 +140,61 @@ class FilterDynamics:
         return np.concatenate([p1, v1]), F, None, None
 
     def transition(self, x: np.ndarray, dt: float, with_jacobian: bool = True) -> Transition:
-        """Predicts the state dt >= 0 seconds ahead, through at most one table bounce per step."""
+        """Predicts the state dt >= 0 seconds ahead, through at most one table bounce per step.
+
+        The Jacobian is accumulated in blocks: a plain step maps F's rows [F_p; F_v] to
+        [F_p + h M F_v; M F_v], one 3 x 3 by 3 x 6 product per step.
+        """
         x = np.asarray(x, dtype=float)
         if x.shape != (6,) or not np.all(np.isfinite(x)):
             raise EstimatorError(f"filter state must be 6 finite numbers [p, v], got {x!r}")
         if not (math.isfinite(dt) and dt >= 0.0):
             raise EstimatorError(f"prediction interval must be a non-negative time, got {dt!r}")
-        F_total = np.eye(6)
+        F = np.eye(6)
         if dt == 0.0:
-            return Transition(x.copy(), F_total, False, None, None)
+            return Transition(x.copy(), F, False, None, None)
         n = max(1, math.ceil(dt / self.max_step - 1e-9))
         h = dt / n
+        C = self.ball.drag_C
         bounced, t_b, p_b = False, None, None
+        p, v = x[:3].copy(), x[3:].copy()
         for k in range(n):
-            x, F, tau, p_c = self.step(x, h, with_jacobian)
+            p1, v1 = symplectic_euler_step(p, v, h, self.ball)
+            M = None
             if with_jacobian:
-                F_total = F @ F_total
-            if tau is not None and not bounced:
+                vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
+                speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+                if speed > 1e-12:
+                    M = (1.0 - h * C * speed) * _I3 - (h * C / speed) * np.outer(v, v)
+                else:
+                    M = _I3.copy()
+            b = self._bounce_step(p, v, p1, v1, h, M) if not bounced else None
+            if b is not None:
+                p, v, tau, p_c, F_step = b
                 bounced, t_b, p_b = True, k * h + tau, p_c
-        return Transition(x, F_total if with_jacobian else None, bounced, t_b, p_b)
+                if with_jacobian:
+                    F = F_step @ F
+                continue
+            if with_jacobian:
+                G = M @ F[3:]
+                F[:3] += h * G
+                F[3:] = G
+            p, v = p1, v1
+        return Transition(np.concatenate([p, v]), F if with_jacobian else None, bounced, t_b, p_b)
+
+
+_I3 = np.eye(3)
+_EZ = np.array([0.0, 0.0, 1.0])
+_Q_BLOCKS = (np.block([[np.eye(3), np.zeros((3, 3))], [np.zeros((3, 3)), np.zeros((3, 3))]]),
+             np.block([[np.zeros((3, 3)), np.eye(3)], [np.eye(3), np.zeros((3, 3))]]),
+             np.block([[np.zeros((3, 3)), np.zeros((3, 3))], [np.zeros((3, 3)), np.eye(3)]]))
 
 
 def process_noise(dt: float, acceleration_psd: float) -> np.ndarray:
     """Q (6, 6) of white acceleration noise of spectral density q over dt, the same on each axis."""
     q = acceleration_psd
-    I = np.eye(3)
-    return q * np.block([[dt ** 3 / 3.0 * I, dt ** 2 / 2.0 * I],
-                         [dt ** 2 / 2.0 * I, dt * I]])
+    pp, pv, vv = _Q_BLOCKS
+    return (q * dt ** 3 / 3.0) * pp + (q * dt ** 2 / 2.0) * pv + (q * dt) * vv
 
 
 def mahalanobis_sq(innovation: np.ndarray, S: np.ndarray) -> float:

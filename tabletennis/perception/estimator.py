@@ -105,6 +105,8 @@ class BallEstimator(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=config.period,
                                                 offset_sec=offset + config.delay,
                                                 update=self._update)
+        # The same update on demand (CalcForcedDiscreteVariableUpdate): tests and benchmarks.
+        self.DeclareForcedDiscreteUpdateEvent(self._update)
         only = {self.xd_ticket()}
         for name, size, sl in (("x_hat", 6, _X), ("P", 36, _P),
                                ("has_track", 1, slice(_HAS, _HAS + 1)),

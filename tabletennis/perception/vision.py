@@ -126,6 +126,8 @@ class VisionSystem(LeafSystem):
         self._ball_state = self.DeclareVectorInputPort("ball_state", 9)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=config.period,
                                                 offset_sec=config.offset, update=self._update)
+        # The same update on demand (CalcForcedDiscreteVariableUpdate): tests and benchmarks.
+        self.DeclareForcedDiscreteUpdateEvent(self._update)
         state_only = {self.xd_ticket()}
         self.DeclareVectorOutputPort("p_WBall_measured", 3, self._calc_p,
                                      prerequisites_of_calc=state_only)

@@ -33,7 +33,7 @@ def test_coarse_rollout_matches_the_fine_reference_through_the_bounce(state):
     bounce = ref.impacts[0]
     assert bounce.surface == "table" and SCENE.on_robot_half(bounce.p)
     assert np.linalg.norm(pred.p_WBounce - bounce.p) < 1e-3
-    assert pred.p_WHit[1] == pytest.approx(PLANE.y, abs=1e-9)
+    assert pred.p_WHit[1] == pytest.approx(PLANE.y, abs=1e-5)   # RK4 flown to the cubic's root
 
 
 def test_statuses_of_balls_that_will_not_be_hit():
