@@ -1,6 +1,9 @@
 """One hit plan from a predicted hitting point: target (strategy) -> outgoing velocity, racket normal
 and speed (hitting_point) -> stroke by region (strokes) -> comfort-posture IK and joint velocities (ik).
 
+The IK puts the blade centre at x_hp - d n_rd, d = ball radius + half the blade's thickness, so that
+the ball's surface touches the blade's face when its centre reaches x_hp, at t_hit.
+
 `HitPlanner.plan` returns a `PlannedHit`, or a `Refusal` saying why the ball is let go (the point is off
 the hitting plane, no return exists, IK infeasible, a joint would exceed its speed limit, a link would
 meet the table). The stage machine calls it when the hitting stage starts and at each re-plan; the
@@ -37,6 +40,10 @@ PLANNED_HIT_LAYOUT = {
     "ball_index": slice(33, 34), # the strategy's draw index of this ball
 }
 PLANNED_HIT_SIZE = 34
+
+#: Thickness of the racket's blade, rubbers included [m]: models/racket.sdf's blade_collision
+#: (tests/planning/test_closed_loop.py checks it against the world's blade).
+BLADE_THICKNESS = 0.010
 
 
 @dataclass(frozen=True)
@@ -81,12 +88,15 @@ class HitPlanner:
 
     def __init__(self, *, model: BallModel | None = None, ik: HittingIK | None = None,
                  strategy: UniformStrategy | None = None, plane: HittingPlaneConfig | None = None,
-                 hit_config: HitConfig | None = None):
+                 hit_config: HitConfig | None = None, contact_distance: float | None = None):
         self.model = model or BallModel()
         self.ik = ik or HittingIK(scene=self.model.scene)
         self.strategy = strategy or UniformStrategy(scene=self.model.scene)
         self.plane = plane or HittingPlaneConfig()
         self.hit_config = hit_config or HitConfig()
+        # Ball radius + half the blade's thickness.
+        self.contact_distance = (self.model.ball.radius + 0.5 * BLADE_THICKNESS
+                                 if contact_distance is None else float(contact_distance))
         self.last_timing: dict[str, float] = {}   # diagnostics of the last call (ms), not state
 
     def plan(self, t_hit: float, p_WHit, v_WIn, ball_index: int,
@@ -106,7 +116,10 @@ class HitPlanner:
             return Refusal(f"no return: {e}")
         t1 = time.perf_counter()
         stroke = stroke_for(p)
-        r = self.ik.solve(p, sol.n_WRacket, stroke.comfort,
+        # The blade centre sits behind the ball's centre by the contact distance, so that the ball
+        # touches the blade's face as its centre reaches x_hp (at t_hit).
+        p_WRacket = p - self.contact_distance * sol.n_WRacket
+        r = self.ik.solve(p_WRacket, sol.n_WRacket, stroke.comfort,
                           stroke.comfort if q_guess is None else q_guess, v_WRacket=sol.v_WRacket)
         t2 = time.perf_counter()
         self.last_timing = {"vhp_ms": 1e3 * (t1 - t0), "ik_ms": 1e3 * (t2 - t1)}

@@ -3,8 +3,10 @@ backswing, finishing and comfort postures, chosen by the region of the hitting p
 
 Regions (world x of the hitting point; the robot faces -y, so its right hand side is -x):
     forehand_wide    x < -0.30      the ball far on the robot's right
-    forehand         -0.30 <= x < 0.20
-    backhand         x >= 0.20      the ball on the robot's left
+    forehand         -0.30 <= x < 0.0
+    backhand         x >= 0.0       the ball on the robot's left
+The boundary at 0 was set by the joint motion from backswing to hit: for hitting points at 0 <= x <= 0.3
+the backhand's largest arm-joint excursion is 0.7-1.1 rad against the central forehand's 1.3-1.7 rad.
 
 How the postures were chosen (HittingIK on the arm-only plant, SNOPT, 25 random starts each, the
 lowest cost kept): the comfort posture is the IK solution for the blade centre at the region's
@@ -85,7 +87,7 @@ STROKES: dict[StrokeKind, Stroke] = {
 
 #: Region boundaries along world x [m] (module docstring).
 FOREHAND_WIDE_BELOW = -0.30
-BACKHAND_FROM = 0.20
+BACKHAND_FROM = 0.0
 
 
 def stroke_for(p_WHit) -> Stroke:

@@ -82,7 +82,7 @@ def test_a_full_stroke_goes_through_the_four_stages():
     assert _tick(sm, ctx, t_hit + 0.002) is Stage.FINISHING
     fin = sm.plan(ctx).segment
     assert fin.t0 == pytest.approx(t_hit)
-    np.testing.assert_allclose(fin.end()[0], STROKES[StrokeKind.FOREHAND].finish, atol=1e-9)
+    np.testing.assert_allclose(fin.end()[0], stroke_for(P_HIT).finish, atol=1e-9)
     assert _tick(sm, ctx, t_hit + 0.3) is Stage.FINISHING
     assert _tick(sm, ctx, fin.t1 + 0.002) is Stage.AWAITING
     np.testing.assert_allclose(sm.plan(ctx).segment.end()[0], READY, atol=1e-9)
@@ -231,7 +231,8 @@ def test_with_the_real_planner_the_stroke_meets_the_ball_at_the_planned_state():
     from tabletennis.planning.ik import HittingIK
     from tabletennis.planning.planner import HitPlanner
 
-    sm, ctx = _machine(planner=HitPlanner())
+    planner = HitPlanner()
+    sm, ctx = _machine(planner=planner)
     _predict(sm, ctx, 1.5, p=np.array([0.1, -0.15, -0.45]), v=np.array([0.2, 4.8, -0.4]))
     _tick(sm, ctx, 0.8)
     assert _tick(sm, ctx, 1.15) is Stage.HITTING, sm.plan(ctx).last_reason
@@ -240,6 +241,7 @@ def test_with_the_real_planner_the_stroke_meets_the_ball_at_the_planned_state():
     ctx.SetTime(1.5)
     q, qd, _ = _desired(sm, ctx)
     p_WR, z_WR = ik.racket_pose(q)
-    assert np.linalg.norm(p_WR - hit.p_WHit) < 2e-3
+    p_WBlade = hit.p_WHit - planner.contact_distance * hit.n_WRacket
+    assert np.linalg.norm(p_WR - p_WBlade) < 2e-3
     np.testing.assert_allclose(ik.racket_jacobian(q) @ qd, hit.v_WRacket, atol=1e-6)
     assert z_WR @ hit.n_WRacket > np.cos(0.021)

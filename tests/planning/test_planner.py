@@ -1,0 +1,43 @@
+import numpy as np
+import pytest
+
+from tabletennis.planning.planner import (PLANNED_HIT_LAYOUT, PLANNED_HIT_SIZE, HitPlanner,
+                                          PlannedHit, Refusal)
+from tabletennis.planning.strokes import stroke_for
+
+
+@pytest.fixture(scope="module")
+def planner():
+    return HitPlanner()
+
+
+def test_plan_puts_the_blade_face_at_the_ball_with_the_racket_velocity(planner):
+    p, i = np.array([-0.5, -0.15, -0.45]), np.array([-0.1, 4.0, -0.5])
+    hit = planner.plan(2.0, p, i, ball_index=3)
+    assert isinstance(hit, PlannedHit), getattr(hit, "reason", "")
+    p_WR, z_WR = planner.ik.racket_pose(hit.q_hit)
+    d = planner.contact_distance
+    assert d == pytest.approx(0.025)
+    assert np.linalg.norm(p_WR - (p - d * hit.n_WRacket)) < 2e-3
+    assert z_WR @ hit.n_WRacket > np.cos(0.021)
+    np.testing.assert_allclose(planner.ik.racket_jacobian(hit.q_hit) @ hit.qd_hit, hit.v_WRacket,
+                               atol=1e-6)
+    assert hit.stroke is stroke_for(p).kind
+    np.testing.assert_array_equal(hit.target.p_WTarget, planner.strategy.choose(3).p_WTarget)
+    v = hit.as_vector()
+    assert v.shape == (PLANNED_HIT_SIZE,)
+    np.testing.assert_allclose(v[PLANNED_HIT_LAYOUT["q_hit"]], hit.q_hit)
+    np.testing.assert_allclose(v[PLANNED_HIT_LAYOUT["p_WHit"]], p)
+    assert v[PLANNED_HIT_LAYOUT["ball_index"]][0] == 3
+    covered = sorted((s.start, s.stop) for s in PLANNED_HIT_LAYOUT.values())
+    assert covered[0][0] == 0 and covered[-1][1] == PLANNED_HIT_SIZE
+    assert all(a[1] == b[0] for a, b in zip(covered, covered[1:]))
+
+
+def test_plan_refuses_points_off_the_plane_and_impossible_returns(planner):
+    off = planner.plan(2.0, np.array([1.5, -0.15, -0.5]), np.array([0, 4.0, 0]), 0)
+    assert isinstance(off, Refusal) and "outside the hitting plane" in off.reason
+    nan = planner.plan(2.0, np.array([np.nan, -0.15, -0.5]), np.array([0, 4.0, 0]), 0)
+    assert isinstance(nan, Refusal)
+    fast = planner.plan(2.0, np.array([0.3, -0.15, -0.5]), np.array([0, 60.0, 0]), 0)
+    assert isinstance(fast, Refusal)   # returning a 60 m/s ball asks for more than the arm has
