@@ -104,7 +104,10 @@ class EstimatorConfig:
         q = 0.1; larger q follows unmodelled Magnus accelerations faster but lets more camera noise
         through).
     bounce_velocity_std: extra velocity uncertainty [m/s] per axis added when the prediction applies
-        a table bounce (0.1: the restitution factors vary from bounce to bounce).
+        a table bounce (0.03: the factors vary a little from bounce to bounce; 300 ms before the
+        hitting plane most balls have just bounced, and 0.1 there doubled the hit-time error of
+        seeded spin-free serves, 16 ms worst against 6 ms. A spinning ball whose bounce departs
+        from the law by more is gated out and restarts the track, reinit_rejections frames later).
     gate_probability: Mahalanobis gate on the innovation; a measurement outside the chi-square
         quantile (3 degrees of freedom) of this probability is an outlier (0.999 -> d^2 < 16.3).
     init_tolerance: a new track starts from three consecutive measurements when the third lies this
@@ -124,7 +127,7 @@ class EstimatorConfig:
     measurement_std: tuple[float, float, float] = (0.003, 0.006, 0.003)
     max_step: float = 2e-3
     acceleration_psd: float = 0.01
-    bounce_velocity_std: float = 0.1
+    bounce_velocity_std: float = 0.03
     gate_probability: float = 0.999
     init_tolerance: float = 0.05
     max_speed: float = 25.0
