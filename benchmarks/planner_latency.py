@@ -8,7 +8,8 @@ the default UniformStrategy. Per point:
   * vhp: the virtual hitting point solve (ballistic system + shooting with the full ball model), timed;
     its return is flown again with the reference model (table and net as surfaces) and the landing and
     net-height errors measured there;
-  * ik: the comfort-posture IK of the region's stroke, first cold (from the comfort posture), then
+  * ik: the comfort-posture IK of the region's stroke, first cold (from the comfort posture, then the
+    other strokes' comfort postures if SNOPT fails, as the planner does), then
     warm-started from that solution for the hitting point moved by 1 cm (the stage machine's re-plan);
     the warm solves are the timed figure (the issue's goal: median under 3 ms with SNOPT);
   * reachability: whether ANY posture puts the blade there with that normal inside the joint limits and
@@ -17,10 +18,20 @@ the default UniformStrategy. Per point:
   * the hit's joint speeds (weighted pseudo-inverse) against the WAM's limits: reported as
     velocity_refused (points whose IK succeeded but whose racket speed the arm cannot reach).
 
+With `--serves N` (default 20, 6 with --quick; 0 skips it) it also runs the closed loop: the world
+in event mode, the inverse-dynamics controller and the StageMachine, fed by the OraclePredictor (the
+reference model's crossing of the hitting plane, shown from launch: no perception error), for N
+seeded launcher serves over the thesis's 2 m x 0.75 m serve area; it counts racket hits, returns
+(the first impact after the hit is the table on the opponent's half) and refusals (a ball crossing
+outside the hitting plane's accepted area is refused), and the landing error of the returns against
+their planned targets; rates are given per serve crossing inside that area.
+
     .venv/bin/python benchmarks/planner_latency.py [--quick] [--nx NX] [--nz NZ] [--seed S]
+                                                   [--serves N]
 
 Last line JSON: {"vhp_ms", "ik_median_ms", "ik_p90_ms", "ik_success_rate", "landing_error_cm",
-"net_error_cm", ...}; vhp_ms is the median solve time, the errors are the largest over the grid.
+"net_error_cm", ..., "closed_loop": {...}}; vhp_ms is the median solve time, the errors are the
+largest over the grid.
 """
 
 from __future__ import annotations
@@ -36,6 +47,7 @@ from tabletennis.frames import HittingPlaneConfig
 from tabletennis.planning.hitting_point import NoHitSolution, solve_hit
 from tabletennis.planning.ik import HittingIK
 from tabletennis.planning.strategy import StrategyConfig, UniformStrategy
+from tabletennis.planning.planner import restart_guesses
 from tabletennis.planning.strokes import stroke_for
 
 
@@ -80,7 +92,7 @@ def run(*, nx: int = 13, nz: int = 8, seed: int = 0, verbose: bool = True) -> di
             stroke = stroke_for(p)
             n = sol.n_WRacket
             t0 = time.perf_counter()
-            cold = ik.solve(p, n, stroke.comfort)
+            cold = ik.solve_from(p, n, stroke.comfort, restart_guesses(stroke.kind))
             cold_ms.append(1e3 * (time.perf_counter() - t0))
             ok = cold.success
             if ok:
@@ -121,15 +133,100 @@ def run(*, nx: int = 13, nz: int = 8, seed: int = 0, verbose: bool = True) -> di
     return out
 
 
+def closed_loop(*, serves: int = 20, seed: int = 0, verbose: bool = True) -> dict:
+    """The closed-loop batch of the module docstring."""
+    from pydrake.systems.primitives import LogVectorOutput
+
+    from tabletennis.control.controller import add_arm_controller
+    from tabletennis.control.postures import READY
+    from tabletennis.planning.oracle import OraclePredictor, predict_crossing
+    from tabletennis.planning.planner import PLANNED_HIT_LAYOUT, HitPlanner
+    from tabletennis.planning.stage_machine import StageMachine
+    from tabletennis.world.config import WorldConfig
+    from tabletennis.world.launcher import Launcher, LauncherConfig
+    from tabletennis.world.world import World
+
+    config = WorldConfig()
+    scene = config.scene
+    model = BallModel(config.ball, config.impacts, scene)
+    plane = HittingPlaneConfig()
+    plan = Launcher(LauncherConfig(seed=seed), scene=scene, ball=config.ball,
+                    impacts=config.impacts).serves(serves)
+    windows = [predict_crossing(s.launch, model, plane) for s in plan]
+    windows = [w for w in windows if w is not None]
+    world = World(config)
+    b = world.builder
+    ctrl = add_arm_controller(b, world)
+    oracle = b.AddSystem(OraclePredictor(windows))
+    sm = b.AddSystem(StageMachine(HitPlanner(model=model)))
+    for name in ("valid", "t_hit", "p_WHit", "v_WHit"):
+        b.Connect(oracle.GetOutputPort(name), sm.GetInputPort(name))
+    b.Connect(world.arm_state_output, sm.arm_state_input)
+    b.Connect(sm.desired_state_output, ctrl.desired_state_input)
+    b.Connect(sm.desired_acceleration_output, ctrl.desired_acceleration_input)
+    log = LogVectorOutput(sm.planned_hit_output, b, publish_period=0.002)
+    world.finalize()
+    world.set_arm_state(READY)
+    for s in plan:
+        world.schedule_launch(s.launch)
+    t0 = time.perf_counter()
+    world.advance_to(max(w.t_hit for w in windows) + 1.0)
+    wall = time.perf_counter() - t0
+    data = log.FindLog(world.simulator.get_context())
+    times, planned = data.sample_times(), data.data()
+    impacts = world.impacts
+    hits = returns = 0
+    landing = []
+    for w in windows:
+        ks = [k for k, imp in enumerate(impacts)
+              if imp.surface == "racket" and abs(imp.t - w.t_hit) < 0.05]
+        if not ks:
+            if verbose and plane.contains(w.p_WHit):
+                print(f"  no hit of the ball crossing at {np.round(w.p_WHit, 3)}, t={w.t_hit:.3f} s")
+            continue
+        hits += 1
+        k = ks[0]
+        nxt = impacts[k + 1] if k + 1 < len(impacts) else None
+        if nxt is not None and nxt.surface == "table" and scene.on_opponent_half(nxt.p):
+            returns += 1
+            j = int(np.searchsorted(times, impacts[k].t)) - 1
+            target = planned[PLANNED_HIT_LAYOUT["p_WTarget"], max(j, 0)]
+            landing.append(float(np.linalg.norm(nxt.p[:2] - target[:2])))
+    final_plan = sm.plan(sm.GetMyContextFromRoot(world.simulator.get_context()))
+    refusals = final_plan.refusals
+    if verbose:
+        for t, reason in final_plan.refused:
+            print(f"  refused at t={t:.3f} s: {reason[:160]}")
+    in_plane = int(sum(bool(plane.contains(w.p_WHit)) for w in windows))
+    out = {"serves": len(windows), "in_plane": in_plane, "hits": hits, "returns": returns,
+           "hit_rate_in_plane": hits / max(in_plane, 1),
+           "return_rate_in_plane": returns / max(in_plane, 1),
+           "hit_rate": hits / max(len(windows), 1), "return_rate": returns / max(len(windows), 1),
+           "landing_error_cm_median": 100 * float(np.median(landing)) if landing else None,
+           "landing_error_cm_p90": 100 * float(np.percentile(landing, 90)) if landing else None,
+           "refusals": refusals, "wall_s": wall}
+    if verbose:
+        print(f"closed loop: {len(windows)} serves ({in_plane} cross the hitting plane's accepted "
+              f"area), {hits} hit, {returns} returned to the "
+              f"opponent's court, {refusals} refusals; landing error median "
+              f"{out['landing_error_cm_median']} cm; {wall:.1f} s wall")
+    return out
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a 7 x 5 grid (well under a minute)")
     ap.add_argument("--nx", type=int, default=13)
     ap.add_argument("--nz", type=int, default=8)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--serves", type=int, default=None, help="closed-loop serves (0: none)")
     args = ap.parse_args(argv)
     nx, nz = (7, 5) if args.quick else (args.nx, args.nz)
-    print(json.dumps(run(nx=nx, nz=nz, seed=args.seed)))
+    serves = args.serves if args.serves is not None else (6 if args.quick else 20)
+    out = run(nx=nx, nz=nz, seed=args.seed)
+    if serves > 0:
+        out["closed_loop"] = closed_loop(serves=serves, seed=args.seed)
+    print(json.dumps(out))
 
 
 if __name__ == "__main__":

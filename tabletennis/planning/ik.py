@@ -201,6 +201,18 @@ class HittingIK:
             return IKResult(False, q, f"SNOPT failed: {result.get_solution_result()}")
         return self.check(q, p, n, v_WRacket)
 
+    def solve_from(self, p_WHit, n_WRacket, q_comfort, guesses, v_WRacket=None) -> IKResult:
+        """`solve` from each guess in turn until one succeeds (SNOPT is a local solver: a posture
+        that one start misses another often finds). Returns the first success or the last failure."""
+        result = None
+        for guess in guesses:
+            result = self.solve(p_WHit, n_WRacket, q_comfort, guess, v_WRacket)
+            if result.success:
+                return result
+        if result is None:
+            raise ConfigError("HittingIK.solve_from needs at least one initial guess")
+        return result
+
     def check(self, q, p_WHit, n_WRacket, v_WRacket=None) -> IKResult:
         """Accepts q only if it meets every constraint (module docstring); else says why."""
         p_WR, z_WR = self.racket_pose(q)

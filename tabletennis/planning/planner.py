@@ -6,7 +6,8 @@ the ball's surface touches the blade's face when its centre reaches x_hp, at t_h
 
 `HitPlanner.plan` returns a `PlannedHit`, or a `Refusal` saying why the ball is let go (the point is off
 the hitting plane, no return exists, IK infeasible, a joint would exceed its speed limit, a link would
-meet the table). The stage machine calls it when the hitting stage starts and at each re-plan; the
+meet the table). The IK starts from the previous solution (a re-plan) and, if SNOPT fails from there,
+from the stroke's comfort posture and the other strokes' ones. The stage machine calls it when the hitting stage starts and at each re-plan; the
 planner latency benchmark times it.
 """
 
@@ -22,7 +23,7 @@ from tabletennis.frames import HittingPlaneConfig
 from tabletennis.planning.hitting_point import HitConfig, NoHitSolution, solve_hit
 from tabletennis.planning.ik import HittingIK
 from tabletennis.planning.strategy import Target, UniformStrategy
-from tabletennis.planning.strokes import StrokeKind, stroke_for
+from tabletennis.planning.strokes import STROKES, StrokeKind, stroke_for
 
 #: Layout of `PlannedHit.as_vector()` (the stage machine's `planned_hit` output port).
 PLANNED_HIT_LAYOUT = {
@@ -78,6 +79,11 @@ class PlannedHit:
         return out
 
 
+def restart_guesses(kind: StrokeKind) -> list[np.ndarray]:
+    """IK starts for a stroke: its comfort posture, then the other strokes' comfort postures."""
+    return [STROKES[kind].comfort] + [s.comfort for k, s in STROKES.items() if k is not kind]
+
+
 @dataclass(frozen=True)
 class Refusal:
     reason: str
@@ -119,8 +125,9 @@ class HitPlanner:
         # The blade centre sits behind the ball's centre by the contact distance, so that the ball
         # touches the blade's face as its centre reaches x_hp (at t_hit).
         p_WRacket = p - self.contact_distance * sol.n_WRacket
-        r = self.ik.solve(p_WRacket, sol.n_WRacket, stroke.comfort,
-                          stroke.comfort if q_guess is None else q_guess, v_WRacket=sol.v_WRacket)
+        guesses = ([] if q_guess is None else [q_guess]) + restart_guesses(stroke.kind)
+        r = self.ik.solve_from(p_WRacket, sol.n_WRacket, stroke.comfort, guesses,
+                               v_WRacket=sol.v_WRacket)
         t2 = time.perf_counter()
         self.last_timing = {"vhp_ms": 1e3 * (t1 - t0), "ik_ms": 1e3 * (t2 - t1)}
         if not r.success:

@@ -113,6 +113,7 @@ class Plan:
     refusals: int = 0
     replans: int = 0
     last_reason: str = ""
+    refused: tuple[tuple[float, str], ...] = ()   # (time, reason) of the last 32 refusals
 
 
 class StageMachine(LeafSystem):
@@ -284,7 +285,8 @@ class StageMachine(LeafSystem):
 
     def _refuse(self, t: float, plan: Plan, t_hit: float, reason: str, stage: Stage) -> Plan:
         plan = replace(plan, refused_t_hit=t_hit, refusals=plan.refusals + 1,
-                       last_reason=f"refused: {reason}")
+                       last_reason=f"refused: {reason}",
+                       refused=(plan.refused + ((t, reason),))[-32:])
         if stage is Stage.PREPARATION:
             return self._to_rest(t, plan, plan.last_reason)
         return plan

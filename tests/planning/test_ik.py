@@ -109,3 +109,16 @@ def test_config_rejects_bad_weights():
         IKConfig(weights=(1.0,) * 6)
     with pytest.raises(ConfigError, match="weights\\[2\\]"):
         IKConfig(weights=(1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0))
+
+
+def test_solve_from_tries_the_guesses_in_turn(ik):
+    p, n = np.array([0.15, -0.15, -0.85]), _unit([0.0, -1.0, 0.2])
+    s = stroke_for(p)
+    from tabletennis.planning.planner import restart_guesses
+
+    r = ik.solve_from(p, n, s.comfort, restart_guesses(s.kind))
+    assert r.success, r.reason
+    far = ik.solve_from(np.array([2.0, -0.15, -0.5]), n, s.comfort, restart_guesses(s.kind))
+    assert not far.success
+    with pytest.raises(ConfigError, match="guess"):
+        ik.solve_from(p, n, s.comfort, [])
