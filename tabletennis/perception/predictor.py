@@ -55,8 +55,6 @@ from tabletennis.errors import ConfigError
 from tabletennis.frames import HittingPlaneConfig, SceneConfig
 from tabletennis.perception.config import PredictorConfig
 
-PLANE_NAME = "hitting_plane"
-
 
 class PredictionStatus(enum.IntEnum):
     OK = 0

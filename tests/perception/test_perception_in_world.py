@@ -109,3 +109,38 @@ def test_every_serve_is_picked_up_and_its_track_never_breaks(camera, request):
     assert all(r["track_at_start"] == r["track_id"] for r in rows)
     ids = [r["track_id"] for r in rows]
     assert ids[0] >= 1.0 and all(b > a for a, b in zip(ids, ids[1:]))
+
+
+def test_camera_stamps_each_frame_with_the_instant_the_world_readout_shows():
+    # A noise-free camera in the event-mode world: every measurement is the plant's ball at its
+    # t_measured (the plant step the readout holds, not the frame time), to micrometres.
+    config = WorldConfig()
+    world = World(config)
+    hold_posture(world.builder, add_arm_controller(world.builder, world), READY)
+    camera = VisionConfig(noise_std=(0.0, 0.0, 0.0), dropout_probability=0.0,
+                          outlier_probability=0.0)
+    chain = add_perception(world.builder, world, PerceptionConfig(vision=camera))
+    world.finalize()
+    world.set_arm_state(READY)
+    serve = Launcher(LauncherConfig(seed=3, target_size=(1.1, 0.3)), scene=config.scene,
+                     ball=config.ball, impacts=config.impacts).serves(1)[0]
+    world.schedule_launch(serve.launch)
+    reference = BallModel(config.ball, config.impacts, config.scene, max_step=5e-4)
+    vc = chain.vision.GetMyContextFromRoot(world.simulator.get_context())
+    errors, stamps = [], []
+    state = serve.launch
+    while world.time < serve.t_bounce + 0.1:
+        world.advance_to(world.time + CAMERA_PERIOD)
+        if chain.vision.GetOutputPort("measurement_valid").Eval(vc)[0] < 0.5:
+            continue
+        t_m = chain.vision.GetOutputPort("t_measured").Eval(vc)[0]
+        if t_m <= serve.t_launch:
+            continue
+        state = reference.simulate(state, t_m).final
+        z = chain.vision.GetOutputPort("p_WBall_measured").Eval(vc)
+        errors.append(np.linalg.norm(z - state.p))
+        stamps.append(t_m)
+    assert len(errors) > 20
+    assert max(errors) < 1e-4
+    h = config.event.time_step
+    assert all(abs(t / h - round(t / h)) < 1e-6 for t in stamps)   # on the plant's step grid
