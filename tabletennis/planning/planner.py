@@ -61,6 +61,9 @@ class PlannedHit:
     stroke: StrokeKind
     ball_index: int
 
+    def __deepcopy__(self, memo) -> "PlannedHit":
+        return self   # immutable by convention (see stage_machine.Plan)
+
     def as_vector(self) -> np.ndarray:
         out = np.zeros(PLANNED_HIT_SIZE)
         L = PLANNED_HIT_LAYOUT

@@ -59,6 +59,14 @@ def quintic_coefficients(T: float, p_i, v_i, a_i, p_f, v_f, a_f) -> np.ndarray:
 
 def evaluate(alpha: np.ndarray, tau) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(position, velocity, acceleration), each (n,) for a scalar tau or (m, n) for m taus."""
+    if np.ndim(tau) == 0:   # the control loop's case: one matrix product (a few microseconds)
+        t = float(tau)
+        t2, t3 = t * t, t * t * t
+        basis = np.array([[1.0, t, t2, t3, t2 * t2, t3 * t2],
+                          [0.0, 1.0, 2 * t, 3 * t2, 4 * t3, 5 * t2 * t2],
+                          [0.0, 0.0, 2.0, 6 * t, 12 * t2, 20 * t3]])
+        p, v, acc = basis @ alpha
+        return p, v, acc
     tau = np.asarray(tau, dtype=float)
     t = tau[..., None]
     a = alpha
@@ -138,6 +146,9 @@ class Segment:
     t0: float
     t1: float
     alpha: np.ndarray
+
+    def __deepcopy__(self, memo) -> "Segment":
+        return self   # immutable by convention: never written after construction
 
     @staticmethod
     def make(t0: float, t1: float, q0, qd0, qdd0, q1, qd1, qdd1) -> "Segment":

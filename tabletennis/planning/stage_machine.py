@@ -115,6 +115,12 @@ class Plan:
     last_reason: str = ""
     refused: tuple[tuple[float, str], ...] = ()   # (time, reason) of the last 32 refusals
 
+    def __deepcopy__(self, memo) -> "Plan":
+        # Drake clones abstract state (by deepcopy for Python values) before every unrestricted
+        # update. A Plan is never mutated (updates build a new one with dataclasses.replace), so
+        # sharing it is safe, and saves ~90 us per 2 ms update.
+        return self
+
 
 class StageMachine(LeafSystem):
     """The four-stage machine of the module docstring."""
