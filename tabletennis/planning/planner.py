@@ -4,6 +4,10 @@ and speed (hitting_point) -> stroke by region (strokes) -> comfort-posture IK an
 The IK puts the blade centre at x_hp - d n_rd, d = ball radius + half the blade's thickness, so that
 the ball's surface touches the blade's face when its centre reaches x_hp, at t_hit.
 
+If the strategy's target cannot be played (no return, or the IK refuses: typically a joint speed
+limit), up to `target_attempts - 1` fresh draws of the strategy for the same ball are tried before the
+ball is refused: a player aims elsewhere rather than let a reachable ball go.
+
 `HitPlanner.plan` returns a `PlannedHit`, or a `Refusal` saying why the ball is let go (the point is off
 the hitting plane, no return exists, IK infeasible, a joint would exceed its speed limit, a link would
 meet the table). The IK starts from the previous solution (a re-plan) and, if SNOPT fails from there,
@@ -19,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tabletennis.ball.model import BallModel
+from tabletennis.errors import ConfigError
 from tabletennis.frames import HittingPlaneConfig
 from tabletennis.planning.hitting_point import HitConfig, NoHitSolution, solve_hit
 from tabletennis.planning.ik import HittingIK
@@ -97,19 +102,27 @@ class HitPlanner:
 
     def __init__(self, *, model: BallModel | None = None, ik: HittingIK | None = None,
                  strategy: UniformStrategy | None = None, plane: HittingPlaneConfig | None = None,
-                 hit_config: HitConfig | None = None, contact_distance: float | None = None):
+                 hit_config: HitConfig | None = None, contact_distance: float | None = None,
+                 target_attempts: int = 3):
         self.model = model or BallModel()
         self.ik = ik or HittingIK(scene=self.model.scene)
         self.strategy = strategy or UniformStrategy(scene=self.model.scene)
         self.plane = plane or HittingPlaneConfig()
         self.hit_config = hit_config or HitConfig()
+        if target_attempts < 1:
+            raise ConfigError(f"HitPlanner.target_attempts must be at least 1, got {target_attempts}")
+        self.target_attempts = int(target_attempts)
         # Ball radius + half the blade's thickness.
         self.contact_distance = (self.model.ball.radius + 0.5 * BLADE_THICKNESS
                                  if contact_distance is None else float(contact_distance))
         self.last_timing: dict[str, float] = {}   # diagnostics of the last call (ms), not state
 
     def plan(self, t_hit: float, p_WHit, v_WIn, ball_index: int,
-             q_guess=None) -> PlannedHit | Refusal:
+             q_guess=None, accept=None) -> PlannedHit | Refusal:
+        """The hit for the ball's prediction, or why not.
+
+        accept: optional callable PlannedHit -> str, '' to accept the plan, else the reason to try the
+        next target (the stage machine checks its hitting trajectory's joint speeds with it)."""
         p = np.asarray(p_WHit, dtype=float)
         i = np.asarray(v_WIn, dtype=float)
         if not (np.all(np.isfinite(p)) and np.all(np.isfinite(i)) and np.isfinite(t_hit)):
@@ -117,7 +130,20 @@ class HitPlanner:
         if not self.plane.contains(p):
             return Refusal(f"hitting point {np.round(p, 3)} is outside the hitting plane's "
                            f"x {self.plane.x_range}, z {self.plane.z_range}")
-        target = self.strategy.choose(ball_index)
+        reasons = []
+        for attempt in range(self.target_attempts):
+            planned = self._plan_for(self.strategy.choose(ball_index, attempt), t_hit, p, i,
+                                     ball_index, q_guess)
+            if isinstance(planned, PlannedHit):
+                why = accept(planned) if accept is not None else ""
+                if not why:
+                    return planned
+                planned = Refusal(why)
+            reasons.append(planned.reason)
+        return Refusal(" / ".join(reasons) if len(set(reasons)) > 1 else reasons[0])
+
+    def _plan_for(self, target: Target, t_hit: float, p: np.ndarray, i: np.ndarray,
+                  ball_index: int, q_guess) -> PlannedHit | Refusal:
         t0 = time.perf_counter()
         try:
             sol = solve_hit(p, i, target, self.model, self.hit_config)

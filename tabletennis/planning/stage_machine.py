@@ -8,8 +8,9 @@
                                 finishing quintic starts from the planned hitting state)
     Finishing   -> Awaiting     when the finishing motion ends; Awaiting returns to the rest posture
 with t_hp = t_hit - t. Hitting-stage duration = t_hp clamped to [t_hs_min, t_hs_max] = [0.25, 0.35] s;
-if t_hp < t_hs_min when the stroke would start, or no hit can be planned, the ball is refused (let go,
-the arm returns to rest) and not tried again. While hitting, the hitting quintic (and so the finishing
+if t_hp < t_hs_min when the stroke would start, or no hit can be planned, or the hitting quintic
+would exceed a joint's speed limit anywhere along the way, the ball is refused (let go, the arm
+returns to rest) and not tried again. While hitting, the hitting quintic (and so the finishing
 one, which starts from its end) is re-planned whenever the predicted hitting point / time / velocity
 changes, up to `replan_cutoff` (100 ms) before the predicted impact. A ball that reaches t_hp <=
 t_hs_max while Awaiting goes straight to Hitting.
@@ -44,7 +45,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from tabletennis.config import require_positive
 from tabletennis.errors import ConfigError
 from tabletennis.planning.planner import PLANNED_HIT_SIZE, HitPlanner, PlannedHit, Refusal
-from tabletennis.planning.quintic import Segment, min_peak_final_acceleration
+from tabletennis.planning.quintic import Segment, evaluate, min_peak_final_acceleration
 from tabletennis.planning.strokes import STROKES, stroke_for
 from tabletennis.control.postures import READY
 
@@ -131,6 +132,11 @@ class StageMachine(LeafSystem):
         self.config = config or StageMachineConfig()
         self.planner = planner or HitPlanner()
         self.rest = np.asarray(rest, dtype=float).copy()
+        # Joint speed limits the hitting trajectory must respect all along (the planner's IK only
+        # checks the hit itself); None (a planner without an IK, as in tests) skips the check.
+        ik = getattr(self.planner, "ik", None)
+        self.velocity_limits = (None if ik is None
+                                else ik.v_max / ik.config.velocity_fraction)
         self.valid_input = self.DeclareVectorInputPort("valid", 1)
         self.t_hit_input = self.DeclareVectorInputPort("t_hit", 1)
         self.p_WHit_input = self.DeclareVectorInputPort("p_WHit", 3)
@@ -239,7 +245,8 @@ class StageMachine(LeafSystem):
                                                   ball_index=plan.ball_index + 1)
             # The hitting stage starts now.
             ball_index = plan.ball_index + (1 if stage is Stage.AWAITING else 0)
-            planned = self.planner.plan(t_hit, p_hit, v_hit, ball_index)
+            planned = self.planner.plan(t_hit, p_hit, v_hit, ball_index, accept=lambda h: (
+                self._too_fast(self._hitting_segment(t, t, q, qd, qdd, h))))
             if isinstance(planned, Refusal):
                 return Stage.AWAITING, self._refuse(t, replace(plan, ball_index=ball_index), t_hit,
                                                     planned.reason, stage)
@@ -258,7 +265,9 @@ class StageMachine(LeafSystem):
             if prediction is not None and self._changed(prediction, hit) \
                     and prediction[0] - t > c.replan_cutoff:
                 t_hit, p_hit, v_hit = prediction
-                planned = self.planner.plan(t_hit, p_hit, v_hit, hit.ball_index, hit.q_hit)
+                planned = self.planner.plan(
+                    t_hit, p_hit, v_hit, hit.ball_index, hit.q_hit, accept=lambda h: (
+                        self._too_fast(self._hitting_segment(t, plan.t_stage_start, q, qd, qdd, h))))
                 if isinstance(planned, Refusal):
                     return stage, replace(plan, last_reason=f"re-plan kept the old plan: "
                                                             f"{planned.reason}")
@@ -275,6 +284,18 @@ class StageMachine(LeafSystem):
         T = t_end - t
         a_f = min_peak_final_acceleration(T, q, qd, hit.q_hit, hit.qd_hit, a_i=qdd)
         return Segment.make(t, t_end, q, qd, qdd, hit.q_hit, hit.qd_hit, a_f)
+
+    def _too_fast(self, seg: Segment) -> str:
+        """'' if the hitting quintic's joint speeds stay inside the limits all along, else why."""
+        if self.velocity_limits is None:
+            return ""
+        _, v, _ = evaluate(seg.alpha, np.linspace(0.0, seg.t1 - seg.t0, 41))
+        ratio = np.max(np.abs(v), axis=0) / self.velocity_limits
+        k = int(np.argmax(ratio))
+        if ratio[k] > 1.0:
+            return (f"the hitting trajectory needs joint {k + 1} at {ratio[k]:.1f}x its speed "
+                    f"limit {self.velocity_limits[k]:.2f} rad/s")
+        return ""
 
     def _changed(self, prediction, hit: PlannedHit) -> bool:
         c = self.config

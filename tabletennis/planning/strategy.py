@@ -74,9 +74,13 @@ class UniformStrategy:
         self.scene = scene or SceneConfig()
         self.config.check(self.scene)
 
-    def choose(self, index: int) -> Target:
-        """The target for the `index`-th ball (the same for the same seed and index)."""
-        rng = np.random.default_rng([self.config.seed, int(index)])
+    def choose(self, index: int, attempt: int = 0) -> Target:
+        """The target for the `index`-th ball (the same for the same seed and index).
+
+        attempt > 0: an independent fresh draw for the same ball, for when the first target cannot
+        be played (the planner's fallback)."""
+        key = [self.config.seed, int(index)] + ([int(attempt)] if attempt else [])
+        rng = np.random.default_rng(key)
         x, y = self.config.targets_xy[rng.integers(len(self.config.targets_xy))]
         z_net = self.config.net_heights[rng.integers(len(self.config.net_heights))]
         return Target(np.array([x, y, self.scene.table_top_z]), float(z_net))

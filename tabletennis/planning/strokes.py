@@ -13,12 +13,15 @@ lowest cost kept): the comfort posture is the IK solution for the blade centre a
 centre hitting point (x = -0.55 / -0.05 / 0.50, y = -0.15, z = -0.50) with the blade facing the
 opponent, 8.5 degrees up, with its comfort cost pulling towards the middle of every joint's range and
 the joint limits shrunk by the largest margin that stayed feasible (0.9 / 0.6 / 0.9 rad): the thesis's
-"distance to the joint limits as large as possible". The backswing moves the blade 0.22 m back
-(towards the robot) and 0.15 m outwards, the finish 0.12 m forwards, 0.2 m up and 0.3 m across the
-body, blade normal within 0.25 rad of the opponent's direction, each the IK solution nearest the
-comfort posture with weights (1, 1, 2, 1, 10, 10, 10) (limits shrunk by 0.5 rad): the WAM's
-wrist has little torque, and a first library whose backswing turned the wrist by 1.3 rad missed balls
-in the closed loop because the wrist could not follow in the 0.25-0.35 s hitting stage. Every
+"distance to the joint limits as large as possible". The backswing moves the blade 0.18 m back
+(towards the robot) and 0.08 m outwards, the finish 0.10 m forwards, 0.18 m up and 0.25 m across the
+body, blade normal within 0.3 rad of the opponent's direction, each the IK solution nearest the
+comfort posture with weights (12, 6, 2, 2, 10, 10, 10) (limits shrunk by 0.5 rad). Two limits of the
+WAM shaped those weights: J1 turns at most 2.39 rad/s, and a quintic over the 0.25-0.35 s hitting
+stage peaks near twice its mean speed, so the backswing may move J1 only about 0.3 rad from the hit
+(a first library with 0.7 rad had its hitting trajectories refused by the stage machine's speed
+check); and the wrist has 1-4 N m of torque, so it must not swing far either (a library that turned
+it by 1.3 rad missed balls in the closed loop). Every
 posture keeps the elbow, wrist and blade above the table top or behind the end line
 (tests/planning/test_strokes.py checks these facts on the stored numbers). The rest posture of every
 stroke is `control.postures.READY` (racket before the robot, behind the end line), where the awaiting
@@ -64,25 +67,25 @@ def _a(*v: float) -> np.ndarray:
 STROKES: dict[StrokeKind, Stroke] = {
     StrokeKind.FOREHAND_WIDE: Stroke(
         StrokeKind.FOREHAND_WIDE, rest=READY,
-        backswing=_a(1.17, 0.37, 0.52, 1.93, -1.85, -0.13, 0.21),
+        backswing=_a(0.73, 0.36, 0.92, 2.08, -1.89, -0.14, 0.17),
         comfort=_a(0.50, 0.20, 0.70, 2.16, -1.94, -0.32, 0.12),
-        finish=_a(-0.07, 0.41, 0.61, 2.56, -2.20, -0.32, -0.10),
-        p_WComfort=_a(-0.55, -0.15, -0.50), p_WBackswing=_a(-0.70, 0.07, -0.50),
-        p_WFinish=_a(-0.25, -0.27, -0.30)),
+        finish=_a(0.39, 0.28, 0.27, 2.52, -2.13, -0.35, -0.03),
+        p_WComfort=_a(-0.55, -0.15, -0.50), p_WBackswing=_a(-0.63, 0.03, -0.50),
+        p_WFinish=_a(-0.30, -0.25, -0.32)),
     StrokeKind.FOREHAND: Stroke(
         StrokeKind.FOREHAND, rest=READY,
-        backswing=_a(0.72, -0.56, 0.10, 2.58, -2.37, -1.02, 0.23),
+        backswing=_a(1.02, -0.60, -0.32, 2.60, -2.57, -1.05, 0.25),
         comfort=_a(1.11, -0.56, -0.98, 2.45, -2.80, -1.00, 0.08),
-        finish=_a(1.52, -0.90, -2.04, 2.04, -3.28, -1.10, -0.10),
-        p_WComfort=_a(-0.05, -0.15, -0.50), p_WBackswing=_a(-0.20, 0.07, -0.50),
-        p_WFinish=_a(0.25, -0.27, -0.30)),
+        finish=_a(1.38, -1.06, -1.92, 2.18, -3.11, -1.02, -0.02),
+        p_WComfort=_a(-0.05, -0.15, -0.50), p_WBackswing=_a(-0.13, 0.03, -0.50),
+        p_WFinish=_a(0.20, -0.25, -0.32)),
     StrokeKind.BACKHAND: Stroke(
         StrokeKind.BACKHAND, rest=READY,
-        backswing=_a(-1.18, 0.37, -0.53, 1.71, -3.32, -0.60, -1.36),
+        backswing=_a(-0.70, 0.34, -0.98, 1.92, -3.31, -0.52, -1.31),
         comfort=_a(-0.46, 0.22, -0.83, 1.92, -3.27, -0.70, -1.19),
-        finish=_a(-0.03, 0.47, -0.69, 2.30, -3.05, -0.74, -1.03),
-        p_WComfort=_a(0.50, -0.15, -0.50), p_WBackswing=_a(0.65, 0.07, -0.50),
-        p_WFinish=_a(0.20, -0.27, -0.30)),
+        finish=_a(-0.38, 0.37, -0.44, 2.27, -3.11, -0.74, -1.08),
+        p_WComfort=_a(0.50, -0.15, -0.50), p_WBackswing=_a(0.58, 0.03, -0.50),
+        p_WFinish=_a(0.25, -0.25, -0.32)),
 }
 
 #: Region boundaries along world x [m] (module docstring).

@@ -41,3 +41,23 @@ def test_plan_refuses_points_off_the_plane_and_impossible_returns(planner):
     assert isinstance(nan, Refusal)
     fast = planner.plan(2.0, np.array([0.3, -0.15, -0.5]), np.array([0, 60.0, 0]), 0)
     assert isinstance(fast, Refusal)   # returning a 60 m/s ball asks for more than the arm has
+
+
+def test_a_target_the_arm_cannot_play_falls_back_to_another_draw():
+    from tabletennis.planning.strategy import Target
+
+    class Scripted:
+        """First draw: a target needing a return flight through the net; then a normal one."""
+
+        def choose(self, index, attempt=0):
+            if attempt == 0:
+                return Target(np.array([0.0, -1.9, -0.9]), -0.745)   # too low over the net
+            return Target(np.array([0.0, -2.5, -0.9]), -0.55)
+
+    planner = HitPlanner(strategy=Scripted())
+    hit = planner.plan(2.0, np.array([-0.5, -0.15, -0.45]), np.array([-0.1, 4.0, -0.5]), 0)
+    assert isinstance(hit, PlannedHit)
+    assert hit.target.z_net == -0.55
+    single = HitPlanner(strategy=Scripted(), target_attempts=1)
+    refused = single.plan(2.0, np.array([-0.5, -0.15, -0.45]), np.array([-0.1, 4.0, -0.5]), 0)
+    assert isinstance(refused, Refusal) and "net" in refused.reason

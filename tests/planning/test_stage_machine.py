@@ -19,7 +19,7 @@ class StubPlanner:
         self.refuse = refuse
         self.calls = []
 
-    def plan(self, t_hit, p_WHit, v_WIn, ball_index, q_guess=None):
+    def plan(self, t_hit, p_WHit, v_WIn, ball_index, q_guess=None, accept=None):
         self.calls.append((t_hit, np.array(p_WHit), ball_index))
         if self.refuse:
             return Refusal("stub refuses")
@@ -245,3 +245,25 @@ def test_with_the_real_planner_the_stroke_meets_the_ball_at_the_planned_state():
     assert np.linalg.norm(p_WR - p_WBlade) < 2e-3
     np.testing.assert_allclose(ik.racket_jacobian(q) @ qd, hit.v_WRacket, atol=1e-6)
     assert z_WR @ hit.n_WRacket > np.cos(0.021)
+
+
+def test_refuses_a_hitting_trajectory_beyond_the_joint_speed_limits():
+    from types import SimpleNamespace
+
+    class FarPlanner(StubPlanner):
+        ik = SimpleNamespace(v_max=np.full(7, 1.8), config=SimpleNamespace(velocity_fraction=0.9))
+
+        def plan(self, t_hit, p_WHit, v_WIn, ball_index, q_guess=None, accept=None):
+            hit = super().plan(t_hit, p_WHit, v_WIn, ball_index, q_guess)
+            far = replace(hit, q_hit=hit.q_hit + np.array([2.0, 0, 0, 0, 0, 0, 0]))
+            why = accept(far) if accept is not None else ""
+            return Refusal(why) if why else far
+
+    from dataclasses import replace
+
+    sm, ctx = _machine(FarPlanner())
+    assert sm.velocity_limits == pytest.approx(np.full(7, 2.0))
+    _predict(sm, ctx, 1.5)
+    _tick(sm, ctx, 0.8)
+    assert _tick(sm, ctx, 1.15) is Stage.AWAITING          # 2 rad of J1 in 0.35 s: refused
+    assert "joint 1" in sm.plan(ctx).last_reason and "speed limit" in sm.plan(ctx).last_reason

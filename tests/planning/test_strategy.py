@@ -39,3 +39,14 @@ def test_bad_sets_are_rejected():
         UniformStrategy(StrategyConfig(net_heights=(-0.8,)))
     with pytest.raises(ConfigError, match="targets_xy"):
         from_dict(StrategyConfig, {"targets_xy": []})
+
+
+def test_fallback_attempts_are_fresh_reproducible_draws():
+    s = UniformStrategy(StrategyConfig(seed=2))
+    first = [s.choose(k).p_WTarget for k in range(40)]
+    again = [s.choose(k, 0).p_WTarget for k in range(40)]
+    alt = [s.choose(k, 1).p_WTarget for k in range(40)]
+    assert all(np.array_equal(a, b) for a, b in zip(first, again))
+    assert all(np.array_equal(a, b) for a, b in zip(alt, [s.choose(k, 1).p_WTarget
+                                                          for k in range(40)]))
+    assert sum(not np.array_equal(a, b) for a, b in zip(first, alt)) > 20
