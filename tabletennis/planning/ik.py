@@ -11,9 +11,10 @@ SNOPT, warm-started from the previous solution (or the comfort posture). The pos
 bounds and the cost's coefficients are updated in place; the normal constraint (whose direction is a
 constructor argument in Drake) is removed and added again, which costs a few microseconds.
 
-Joint velocities at the hit: qd = W^-1 J^T (J W^-1 J^T)^-1 v_WRacket, the W-weighted pseudo-inverse of
-the racket centre's translational Jacobian (Eq. 2.7's weighting): the racket velocity with the smallest
-weighted joint speed. If that exceeds a joint's speed limit, the same least-weighted-speed problem is
+Joint velocities at the hit: qd = W_v^-1 J^T (J W_v^-1 J^T)^-1 v_WRacket, the weighted pseudo-inverse
+of the racket centre's translational Jacobian (Eq. 2.7's weighting, with each joint's speed measured in
+units of its limit: W_v = W diag(1 / v_max^2)): the racket velocity with the smallest weighted joint
+speed. If that exceeds a joint's speed limit, the same least-weighted-speed problem is
 solved as a QP with the limits as bounds (the 4-D null space of the 3 x 7 Jacobian often has room). A solution is refused (IKResult.success False, with the reason) when SNOPT
 fails, a constraint is violated beyond its tolerance, a joint speed exceeds its limit, or a link point
 (elbow, wrist, flange, blade centre) is over the table below its top: the planner never executes it.
@@ -43,7 +44,7 @@ class IKConfig:
     """Settings of the hitting IK. Units: m, rad, rad/s.
 
     weights: Eq. 2.4's W, one weight per joint, also the weighting of the joint-velocity
-        pseudo-inverse (Eq. 2.7). The WAM's wrist (J5-J7) has 1-4 N m of torque against 30-125 N m
+        pseudo-inverse (Eq. 2.7), there divided by each joint's squared speed limit. The WAM's wrist (J5-J7) has 1-4 N m of torque against 30-125 N m
         for J1-J4 (models/), so the wrist is weighted 4x: the IK keeps it near the comfort posture
         and the hit's speed comes from the strong joints. (A first choice that weighted the wrist
         least, as a human would, had the wrist saturate and miss balls in the closed loop.)
@@ -100,7 +101,12 @@ class HittingIK:
         self.q_lo, self.q_hi = lo + m, hi - m
         self.v_max = arm_velocity_limits(plant, arm.wam) * self.config.velocity_fraction
         self.W = np.diag(self.config.weights)
-        self._Winv = np.diag(1.0 / np.array(self.config.weights))
+        # Joint-velocity weighting: W with each joint's speed measured in units of its limit, so
+        # the slow joints (J1 2.39 rad/s against the wrist's 19.8) take a small share of the hit's
+        # speed and keep room for the way there.
+        limits = arm_velocity_limits(plant, arm.wam)
+        self.W_v = np.diag(np.array(self.config.weights) / limits**2)
+        self._Winv = np.linalg.inv(self.W_v)
 
         self._ik = InverseKinematics(plant, with_joint_limits=False)
         q = self._ik.q()
@@ -145,7 +151,7 @@ class HittingIK:
         J = self.racket_jacobian(q)
         prog = MathematicalProgram()
         qd = prog.NewContinuousVariables(7, "qd")
-        prog.AddQuadraticCost(2.0 * self.W, np.zeros(7), qd, is_convex=True)
+        prog.AddQuadraticCost(2.0 * self.W_v, np.zeros(7), qd, is_convex=True)
         prog.AddLinearEqualityConstraint(J, np.asarray(v_WRacket, dtype=float), qd)
         prog.AddBoundingBoxConstraint(-self.v_max, self.v_max, qd)
         result = Solve(prog)

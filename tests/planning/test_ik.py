@@ -75,7 +75,7 @@ def test_joint_velocities_realise_the_racket_velocity_with_least_weighted_speed(
     for z in Vt[3:]:
         for a in (-0.1, 0.1):
             alt = qd + a * z
-            assert alt @ ik.W @ alt > qd @ ik.W @ qd
+            assert alt @ ik.W_v @ alt > qd @ ik.W_v @ qd
 
 
 def test_refuses_unreachable_and_too_fast(ik):
