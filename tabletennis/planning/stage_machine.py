@@ -1,7 +1,8 @@
 """StageMachine: the biomimetic player's four movement stages (thesis Algorithm 1, sections 2.3.1 and
 2.3.5) as a LeafSystem.
 
-    Awaiting    -> Preparation  when t_hp <= preparation_duration + t_hs_max (backswing starts)
+    Awaiting    -> Preparation  when t_hp <= preparation_duration + t_hs_max (backswing starts;
+                                the backswing is turned about J1 towards the predicted hit)
     Preparation -> Hitting      when t_hp <= t_hs_max: the hit is planned (HitPlanner) and the hitting
                                 quintic runs from the current desired state to the hitting state
     Hitting     -> Finishing    when the planned hitting time has passed (the ball is met then; the
@@ -70,6 +71,11 @@ class StageMachineConfig:
     replan_cutoff: no re-planning closer than this to the predicted impact (100 ms, thesis 2.3.1).
     replan_position / replan_time / replan_velocity: a prediction that moved by more than these
         (m, s, m/s) counts as changed.
+    adapt_lateral: turn the stroke's backswing and finish about the base joint J1 by as much as the
+        predicted hit's J1 differs from the comfort posture's (the thesis's preparation stage: "the
+        amplitude of the lateral displacements ... depends on the ball's flight direction", section
+        2.2.4). The WAM's J1 turns at most 2.39 rad/s, too slow to cover a fixed backswing's offset
+        from a hit at the edge of the stroke's region in the 0.25-0.35 s hitting stage.
     """
 
     period: float = 0.002
@@ -82,6 +88,7 @@ class StageMachineConfig:
     replan_position: float = 0.002
     replan_time: float = 0.002
     replan_velocity: float = 0.02
+    adapt_lateral: bool = True
 
     def __post_init__(self) -> None:
         require_positive("StageMachineConfig", period=self.period,
@@ -239,8 +246,13 @@ class StageMachine(LeafSystem):
                     return stage, plan
                 # Awaiting -> Preparation: to the stroke's backswing by the hitting stage's start.
                 stroke = stroke_for(p_hit)
+                backswing = stroke.backswing
+                if c.adapt_lateral:
+                    early = self.planner.plan(t_hit, p_hit, v_hit, plan.ball_index + 1)
+                    if isinstance(early, PlannedHit):
+                        backswing = self._lateral(backswing, early.q_hit[0] - stroke.comfort[0])
                 t_end = max(t_hit - c.hitting_duration_max, t + 0.5 * c.preparation_duration)
-                seg = Segment.make(t, t_end, q, qd, qdd, stroke.backswing, 0.0, 0.0)
+                seg = Segment.make(t, t_end, q, qd, qdd, backswing, 0.0, 0.0)
                 return Stage.PREPARATION, replace(plan, segment=seg, t_stage_start=t, hit=None,
                                                   ball_index=plan.ball_index + 1)
             # The hitting stage starts now.
@@ -259,8 +271,10 @@ class StageMachine(LeafSystem):
                 q1, qd1, qdd1 = plan.segment.end()
                 stroke = STROKES[hit.stroke]
                 t0 = plan.segment.t1
-                seg = Segment.make(t0, t0 + c.finishing_duration, q1, qd1, qdd1, stroke.finish,
-                                   0.0, 0.0)
+                finish = stroke.finish
+                if c.adapt_lateral:
+                    finish = self._lateral(finish, hit.q_hit[0] - stroke.comfort[0])
+                seg = Segment.make(t0, t0 + c.finishing_duration, q1, qd1, qdd1, finish, 0.0, 0.0)
                 return Stage.FINISHING, replace(plan, segment=seg, t_stage_start=t0)
             if prediction is not None and self._changed(prediction, hit) \
                     and prediction[0] - t > c.replan_cutoff:
@@ -284,6 +298,15 @@ class StageMachine(LeafSystem):
         T = t_end - t
         a_f = min_peak_final_acceleration(T, q, qd, hit.q_hit, hit.qd_hit, a_i=qdd)
         return Segment.make(t, t_end, q, qd, qdd, hit.q_hit, hit.qd_hit, a_f)
+
+    def _lateral(self, q, shift: float) -> np.ndarray:
+        """Posture q with the base joint J1 turned by `shift`, kept inside J1's limits (the planner's
+        IK limits when known)."""
+        q = np.array(q, dtype=float)
+        ik = getattr(self.planner, "ik", None)
+        lo, hi = (ik.q_lo[0], ik.q_hi[0]) if ik is not None else (-np.inf, np.inf)
+        q[0] = float(np.clip(q[0] + shift, lo, hi))
+        return q
 
     def _too_fast(self, seg: Segment) -> str:
         """'' if the hitting quintic's joint speeds stay inside the limits all along, else why."""

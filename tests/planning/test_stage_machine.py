@@ -114,7 +114,7 @@ def test_reference_is_continuous_across_transitions():
 
 def test_preparation_moves_to_the_backswing_of_the_region_s_stroke():
     for x, kind in ((-0.6, StrokeKind.FOREHAND_WIDE), (0.5, StrokeKind.BACKHAND)):
-        sm, ctx = _machine()
+        sm, ctx = _machine(adapt_lateral=False)
         _predict(sm, ctx, 1.5, p=np.array([x, -0.15, -0.5]))
         assert _tick(sm, ctx, 0.8) is Stage.PREPARATION
         seg = sm.plan(ctx).segment
@@ -165,7 +165,7 @@ def test_refuses_below_the_minimum_hitting_time():
 
 def test_refuses_when_no_hit_can_be_planned():
     planner = StubPlanner(refuse=True)
-    sm, ctx = _machine(planner)
+    sm, ctx = _machine(planner, adapt_lateral=False)
     _predict(sm, ctx, 1.5)
     _tick(sm, ctx, 0.8)
     assert _tick(sm, ctx, 1.15) is Stage.AWAITING
@@ -177,7 +177,7 @@ def test_refuses_when_no_hit_can_be_planned():
 
 def test_replanning_stops_100_ms_before_the_impact():
     planner = StubPlanner()
-    sm, ctx = _machine(planner)
+    sm, ctx = _machine(planner, adapt_lateral=False)
     _predict(sm, ctx, 1.5)
     _tick(sm, ctx, 0.8)
     _tick(sm, ctx, 1.15)
@@ -261,9 +261,33 @@ def test_refuses_a_hitting_trajectory_beyond_the_joint_speed_limits():
 
     from dataclasses import replace
 
-    sm, ctx = _machine(FarPlanner())
+    sm, ctx = _machine(FarPlanner(), adapt_lateral=False)
     assert sm.velocity_limits == pytest.approx(np.full(7, 2.0))
     _predict(sm, ctx, 1.5)
     _tick(sm, ctx, 0.8)
     assert _tick(sm, ctx, 1.15) is Stage.AWAITING          # 2 rad of J1 in 0.35 s: refused
     assert "joint 1" in sm.plan(ctx).last_reason and "speed limit" in sm.plan(ctx).last_reason
+
+
+def test_backswing_and_finish_turn_about_j1_towards_the_predicted_hit():
+    class Turned(StubPlanner):
+        def plan(self, t_hit, p_WHit, v_WIn, ball_index, q_guess=None, accept=None):
+            hit = super().plan(t_hit, p_WHit, v_WIn, ball_index, q_guess)
+            from dataclasses import replace
+            return replace(hit, q_hit=hit.q_hit + np.array([0.3, 0, 0, 0, 0, 0, 0]))
+
+    sm, ctx = _machine(Turned())
+    _predict(sm, ctx, 1.5)
+    assert _tick(sm, ctx, 0.8) is Stage.PREPARATION
+    stroke = stroke_for(P_HIT)
+    shift = sm.plan(ctx).segment.end()[0] - stroke.backswing
+    np.testing.assert_allclose(shift, [0.3, 0, 0, 0, 0, 0, 0], atol=1e-9)
+    _tick(sm, ctx, 1.15)
+    assert _tick(sm, ctx, 1.502) is Stage.FINISHING
+    np.testing.assert_allclose(sm.plan(ctx).segment.end()[0] - stroke.finish,
+                               [0.3, 0, 0, 0, 0, 0, 0], atol=1e-9)
+    # without a plan for the ball (refused early), the fixed backswing is used
+    sm, ctx = _machine(StubPlanner(refuse=True))
+    _predict(sm, ctx, 1.5)
+    _tick(sm, ctx, 0.8)
+    np.testing.assert_allclose(sm.plan(ctx).segment.end()[0], stroke.backswing, atol=1e-9)
