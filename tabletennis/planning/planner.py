@@ -17,7 +17,6 @@ planner latency benchmark times it.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -115,7 +114,6 @@ class HitPlanner:
         # Ball radius + half the blade's thickness.
         self.contact_distance = (self.model.ball.radius + 0.5 * BLADE_THICKNESS
                                  if contact_distance is None else float(contact_distance))
-        self.last_timing: dict[str, float] = {}   # diagnostics of the last call (ms), not state
 
     def plan(self, t_hit: float, p_WHit, v_WIn, ball_index: int,
              q_guess=None, accept=None) -> PlannedHit | Refusal:
@@ -144,12 +142,10 @@ class HitPlanner:
 
     def _plan_for(self, target: Target, t_hit: float, p: np.ndarray, i: np.ndarray,
                   ball_index: int, q_guess) -> PlannedHit | Refusal:
-        t0 = time.perf_counter()
         try:
             sol = solve_hit(p, i, target, self.model, self.hit_config)
         except NoHitSolution as e:
             return Refusal(f"no return: {e}")
-        t1 = time.perf_counter()
         stroke = stroke_for(p)
         # The blade centre sits behind the ball's centre by the contact distance, so that the ball
         # touches the blade's face as its centre reaches x_hp (at t_hit).
@@ -157,8 +153,6 @@ class HitPlanner:
         guesses = ([] if q_guess is None else [q_guess]) + restart_guesses(stroke.kind)
         r = self.ik.solve_from(p_WRacket, sol.n_WRacket, stroke.comfort, guesses,
                                v_WRacket=sol.v_WRacket)
-        t2 = time.perf_counter()
-        self.last_timing = {"vhp_ms": 1e3 * (t1 - t0), "ik_ms": 1e3 * (t2 - t1)}
         if not r.success:
             return Refusal(f"IK refused: {r.reason}")
         return PlannedHit(float(t_hit), p.copy(), i.copy(), r.q.copy(), r.qd.copy(),

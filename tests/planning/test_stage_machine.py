@@ -4,7 +4,7 @@ import pytest
 from tabletennis.control.postures import READY
 from tabletennis.errors import ConfigError
 from tabletennis.planning.planner import PLANNED_HIT_LAYOUT, PlannedHit, Refusal
-from tabletennis.planning.stage_machine import Plan, Stage, StageMachine, StageMachineConfig
+from tabletennis.planning.stage_machine import Stage, StageMachine, StageMachineConfig
 from tabletennis.planning.strategy import Target
 from tabletennis.planning.strokes import STROKES, StrokeKind, stroke_for
 
