@@ -56,4 +56,4 @@ def test_the_racket_returns_a_served_ball_to_the_target():
     after = world.impacts[rackets[0] + 1]
     assert after.surface == "table" and config.scene.on_opponent_half(after.p)
     target = sm.planner.strategy.choose(1)
-    assert np.linalg.norm(after.p[:2] - target.p_WTarget[:2]) < 0.15
+    assert np.linalg.norm(after.p[:2] - target.p_WTarget[:2]) < 0.05

@@ -26,7 +26,7 @@ def test_reaches_the_hitting_pose_across_the_plane(ik):
             assert r.success, r.reason
             p_WR, z_WR = ik.racket_pose(r.q)
             assert np.max(np.abs(p_WR - p)) <= 1.01e-3
-            assert np.arccos(np.clip(z_WR @ n, -1, 1)) <= 0.0202
+            assert np.arccos(np.clip(z_WR @ n, -1, 1)) <= 1.01 * ik.config.normal_tolerance
             assert np.all(r.q >= ik.q_lo - 1e-9) and np.all(r.q <= ik.q_hi + 1e-9)
             assert ik.table_violation(r.q) == ""
 

@@ -19,7 +19,7 @@ def test_plan_puts_the_blade_face_at_the_ball_with_the_racket_velocity(planner):
     d = planner.contact_distance
     assert d == pytest.approx(0.025)
     assert np.linalg.norm(p_WR - (p - d * hit.n_WRacket)) < 2e-3
-    assert z_WR @ hit.n_WRacket > np.cos(0.021)
+    assert z_WR @ hit.n_WRacket > np.cos(1.01 * planner.ik.config.normal_tolerance)
     np.testing.assert_allclose(planner.ik.racket_jacobian(hit.q_hit) @ hit.qd_hit, hit.v_WRacket,
                                atol=1e-6)
     assert hit.stroke is stroke_for(p).kind

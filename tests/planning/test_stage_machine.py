@@ -244,7 +244,7 @@ def test_with_the_real_planner_the_stroke_meets_the_ball_at_the_planned_state():
     p_WBlade = hit.p_WHit - planner.contact_distance * hit.n_WRacket
     assert np.linalg.norm(p_WR - p_WBlade) < 2e-3
     np.testing.assert_allclose(ik.racket_jacobian(q) @ qd, hit.v_WRacket, atol=1e-6)
-    assert z_WR @ hit.n_WRacket > np.cos(0.021)
+    assert z_WR @ hit.n_WRacket > np.cos(1.01 * planner.ik.config.normal_tolerance)
 
 
 def test_refuses_a_hitting_trajectory_beyond_the_joint_speed_limits():
