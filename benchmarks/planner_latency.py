@@ -24,10 +24,13 @@ reference model's crossing of the hitting plane, shown from launch: no perceptio
 seeded launcher serves over the thesis's 2 m x 0.75 m serve area; it counts racket hits, returns
 (the first impact after the hit is the table on the opponent's half) and refusals (a ball crossing
 outside the hitting plane's accepted area is refused), and the landing error of the returns against
-their planned targets; rates are given per serve crossing inside that area.
+their planned targets; rates are given per serve crossing inside that area. `--perception` runs the
+same batch a second time with tabletennis.perception's camera, EKF and HittingPlanePredictor in the
+loop (`add_perception`; the prediction then arrives later, is noisy and moves at 60 Hz, and the
+stage machine re-plans on it), under "closed_loop_perception".
 
     .venv/bin/python benchmarks/planner_latency.py [--quick] [--nx NX] [--nz NZ] [--seed S]
-                                                   [--serves N]
+                                                   [--serves N] [--perception]
 
 Last line JSON: {"vhp_ms", "ik_median_ms", "ik_p90_ms", "ik_success_rate", "landing_error_cm",
 "net_error_cm", ..., "closed_loop": {...}}; vhp_ms is the median solve time, the errors are the
@@ -133,8 +136,10 @@ def run(*, nx: int = 13, nz: int = 8, seed: int = 0, verbose: bool = True) -> di
     return out
 
 
-def closed_loop(*, serves: int = 20, seed: int = 0, verbose: bool = True) -> dict:
-    """The closed-loop batch of the module docstring."""
+def closed_loop(*, serves: int = 20, seed: int = 0, perception: bool = False,
+                verbose: bool = True) -> dict:
+    """The closed-loop batch of the module docstring (perception: the camera, EKF and predictor of
+    tabletennis.perception feed the stage machine instead of the oracle)."""
     from pydrake.systems.primitives import LogVectorOutput
 
     from tabletennis.control.controller import add_arm_controller
@@ -157,10 +162,15 @@ def closed_loop(*, serves: int = 20, seed: int = 0, verbose: bool = True) -> dic
     world = World(config)
     b = world.builder
     ctrl = add_arm_controller(b, world)
-    oracle = b.AddSystem(OraclePredictor(windows))
+    if perception:
+        from tabletennis.perception.pipeline import add_perception
+
+        source = add_perception(b, world, plane=plane).predictor
+    else:
+        source = b.AddSystem(OraclePredictor(windows))
     sm = b.AddSystem(StageMachine(HitPlanner(model=model)))
     for name in ("valid", "t_hit", "p_WHit", "v_WHit"):
-        b.Connect(oracle.GetOutputPort(name), sm.GetInputPort(name))
+        b.Connect(source.GetOutputPort(name), sm.GetInputPort(name))
     b.Connect(world.arm_state_output, sm.arm_state_input)
     b.Connect(sm.desired_state_output, ctrl.desired_state_input)
     b.Connect(sm.desired_acceleration_output, ctrl.desired_acceleration_input)
@@ -198,13 +208,14 @@ def closed_loop(*, serves: int = 20, seed: int = 0, verbose: bool = True) -> dic
         for t, reason in final_plan.refused:
             print(f"  refused at t={t:.3f} s: {reason[:160]}")
     in_plane = int(sum(bool(plane.contains(w.p_WHit)) for w in windows))
-    out = {"serves": len(windows), "in_plane": in_plane, "hits": hits, "returns": returns,
+    out = {"source": "perception" if perception else "oracle",
+           "serves": len(windows), "in_plane": in_plane, "hits": hits, "returns": returns,
            "hit_rate_in_plane": hits / max(in_plane, 1),
            "return_rate_in_plane": returns / max(in_plane, 1),
            "hit_rate": hits / max(len(windows), 1), "return_rate": returns / max(len(windows), 1),
            "landing_error_cm_median": 100 * float(np.median(landing)) if landing else None,
            "landing_error_cm_p90": 100 * float(np.percentile(landing, 90)) if landing else None,
-           "refusals": refusals, "wall_s": wall}
+           "refusals": refusals, "replans": final_plan.replans, "wall_s": wall}
     if verbose:
         print(f"closed loop: {len(windows)} serves ({in_plane} cross the hitting plane's accepted "
               f"area), {hits} hit, {returns} returned to the "
@@ -220,12 +231,17 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--nz", type=int, default=8)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--serves", type=int, default=None, help="closed-loop serves (0: none)")
+    ap.add_argument("--perception", action="store_true",
+                    help="also run the closed loop with the perception chain instead of the oracle")
     args = ap.parse_args(argv)
     nx, nz = (7, 5) if args.quick else (args.nx, args.nz)
     serves = args.serves if args.serves is not None else (6 if args.quick else 20)
     out = run(nx=nx, nz=nz, seed=args.seed)
     if serves > 0:
         out["closed_loop"] = closed_loop(serves=serves, seed=args.seed)
+        if args.perception:
+            out["closed_loop_perception"] = closed_loop(serves=serves, seed=args.seed,
+                                                        perception=True)
     print(json.dumps(out))
 
 
