@@ -122,6 +122,7 @@ class Plan:
     replans: int = 0
     last_reason: str = ""
     refused: tuple[tuple[float, str], ...] = ()   # (time, reason) of the last 32 refusals
+    failed_replan: tuple | None = None   # the prediction of the last failed re-plan (not retried)
 
     def __deepcopy__(self, memo) -> "Plan":
         # Drake clones abstract state (by deepcopy for Python values) before every unrestricted
@@ -236,7 +237,8 @@ class StageMachine(LeafSystem):
                 return stage, plan
             t_hit, p_hit, v_hit = prediction
             t_hp = t_hit - t
-            if stage is Stage.AWAITING and t_hp > c.preparation_duration + c.hitting_duration_max + _EPS:
+            lead = c.preparation_duration + c.hitting_duration_max
+            if stage is Stage.AWAITING and t_hp > lead + _EPS:
                 return stage, plan
             if t_hp < c.hitting_duration_min - _EPS:
                 return Stage.AWAITING, self._refuse(t, plan, t_hit, f"t_hp {t_hp:.3f} s < "
@@ -276,17 +278,22 @@ class StageMachine(LeafSystem):
                     finish = self._lateral(finish, hit.q_hit[0] - stroke.comfort[0])
                 seg = Segment.make(t0, t0 + c.finishing_duration, q1, qd1, qdd1, finish, 0.0, 0.0)
                 return Stage.FINISHING, replace(plan, segment=seg, t_stage_start=t0)
-            if prediction is not None and self._changed(prediction, hit) \
-                    and prediction[0] - t > c.replan_cutoff:
+            if (prediction is not None and prediction[0] - t > c.replan_cutoff
+                    and self._changed(prediction, (hit.t_hit, hit.p_WHit, hit.v_WIn))
+                    and (plan.failed_replan is None
+                         or self._changed(prediction, plan.failed_replan))):
                 t_hit, p_hit, v_hit = prediction
                 planned = self.planner.plan(
                     t_hit, p_hit, v_hit, hit.ball_index, hit.q_hit, accept=lambda h: (
                         self._too_fast(self._hitting_segment(t, plan.t_stage_start, q, qd, qdd, h))))
                 if isinstance(planned, Refusal):
-                    return stage, replace(plan, last_reason=f"re-plan kept the old plan: "
-                                                            f"{planned.reason}")
+                    # Keep the old plan; do not retry until the prediction moves again.
+                    return stage, replace(plan, failed_replan=prediction,
+                                          last_reason=f"re-plan kept the old plan: "
+                                                      f"{planned.reason}")
                 seg = self._hitting_segment(t, plan.t_stage_start, q, qd, qdd, planned)
-                return stage, replace(plan, segment=seg, hit=planned, replans=plan.replans + 1)
+                return stage, replace(plan, segment=seg, hit=planned, replans=plan.replans + 1,
+                                      failed_replan=None)
             return stage, plan
         # Finishing
         if t >= plan.segment.t1 - 1e-9:
@@ -320,12 +327,14 @@ class StageMachine(LeafSystem):
                     f"limit {self.velocity_limits[k]:.2f} rad/s")
         return ""
 
-    def _changed(self, prediction, hit: PlannedHit) -> bool:
+    def _changed(self, prediction, reference) -> bool:
+        """Whether prediction (t_hit, p, v) moved beyond the thresholds from reference (same form)."""
         c = self.config
         t_hit, p, v = prediction
-        return (abs(t_hit - hit.t_hit) > c.replan_time
-                or np.max(np.abs(p - hit.p_WHit)) > c.replan_position
-                or np.max(np.abs(v - hit.v_WIn)) > c.replan_velocity)
+        t_ref, p_ref, v_ref = reference
+        return (abs(t_hit - t_ref) > c.replan_time
+                or np.max(np.abs(p - p_ref)) > c.replan_position
+                or np.max(np.abs(v - v_ref)) > c.replan_velocity)
 
     def _to_rest(self, t: float, plan: Plan, reason: str) -> Plan:
         q, qd, qdd = plan.segment.at(t)

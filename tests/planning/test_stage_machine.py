@@ -291,3 +291,28 @@ def test_backswing_and_finish_turn_about_j1_towards_the_predicted_hit():
     _predict(sm, ctx, 1.5)
     _tick(sm, ctx, 0.8)
     np.testing.assert_allclose(sm.plan(ctx).segment.end()[0], stroke.backswing, atol=1e-9)
+
+
+def test_a_failed_replan_keeps_the_plan_and_is_not_retried_for_the_same_prediction():
+    class Flaky(StubPlanner):
+        def plan(self, t_hit, p_WHit, v_WIn, ball_index, q_guess=None, accept=None):
+            if self.calls:                      # only the first plan succeeds
+                self.calls.append((t_hit, np.array(p_WHit), ball_index))
+                return Refusal("flaky")
+            return super().plan(t_hit, p_WHit, v_WIn, ball_index, q_guess)
+
+    planner = Flaky()
+    sm, ctx = _machine(planner, adapt_lateral=False)
+    _predict(sm, ctx, 1.5)
+    _tick(sm, ctx, 0.8)
+    _tick(sm, ctx, 1.15)
+    first = sm.plan(ctx).hit
+    _predict(sm, ctx, 1.5, p=P_HIT + [0.02, 0, 0])
+    _tick(sm, ctx, 1.2)
+    assert sm.stage(ctx) is Stage.HITTING and sm.plan(ctx).hit is first
+    assert "flaky" in sm.plan(ctx).last_reason and len(planner.calls) == 2
+    _tick(sm, ctx, 1.202)                                    # same prediction: not retried
+    assert len(planner.calls) == 2
+    _predict(sm, ctx, 1.5, p=P_HIT + [0.03, 0, 0])
+    _tick(sm, ctx, 1.204)                                    # it moved: tried again
+    assert len(planner.calls) == 3
