@@ -43,7 +43,7 @@ from tabletennis.control.postures import READY
 from tabletennis.frames import HittingPlaneConfig
 from tabletennis.perception.config import PerceptionConfig
 from tabletennis.perception.pipeline import add_perception
-from tabletennis.world.calibration import ARM_ASIDE
+from tabletennis.world.calibration import ARM_ASIDE, true_plane_crossing
 from tabletennis.world.config import WorldConfig
 from tabletennis.world.launcher import Launcher, LauncherConfig, SpinKind
 from tabletennis.world.world import World
@@ -134,16 +134,9 @@ def hit_point_errors(*, serves: int, seed: int) -> tuple[np.ndarray, np.ndarray]
             continue
         t_hit = pred.GetOutputPort("t_hit").Eval(pc)[0]
         p_hit = pred.GetOutputPort("p_WHit").Eval(pc).copy()
-        prev = world.ball_state_at_now()
-        while True:
-            world.advance_to(world.time + config.event.time_step)
-            cur = world.ball_state_at_now()
-            if cur.p[1] >= plane.y:
-                break
-            prev = cur
-        a = (plane.y - prev.p[1]) / (cur.p[1] - prev.p[1])
-        dp.append(float(np.linalg.norm(prev.p + a * (cur.p - prev.p) - p_hit)))
-        dt.append(abs(prev.t + a * (cur.t - prev.t) - t_hit))
+        t_cross, p_cross = true_plane_crossing(world, plane.y)
+        dp.append(float(np.linalg.norm(p_cross - p_hit)))
+        dt.append(abs(t_cross - t_hit))
     return np.array(dp), np.array(dt)
 
 

@@ -93,3 +93,17 @@ def racket_restitution(config: WorldConfig, speed: float) -> Coefficients:
     world.schedule_launch(BallState.make(0.12, p0, v0))
     world.advance_to(0.16)
     return ratios(_first(world, "racket"))
+
+
+def true_plane_crossing(world: World, y: float) -> tuple[float, np.ndarray]:
+    """Steps `world` until its ball's centre crosses the plane y = const (moving +y); returns the
+    crossing time and position, interpolated linearly between the two plant steps around it."""
+    prev = world.ball_state_at_now()
+    while True:
+        world.advance_to(world.time + world.config.event.time_step)
+        cur = world.ball_state_at_now()
+        if cur.p[1] >= y:
+            break
+        prev = cur
+    a = (y - prev.p[1]) / (cur.p[1] - prev.p[1])
+    return prev.t + a * (cur.t - prev.t), prev.p + a * (cur.p - prev.p)

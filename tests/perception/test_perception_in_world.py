@@ -14,6 +14,7 @@ from tabletennis.control.postures import READY
 from tabletennis.frames import HittingPlaneConfig
 from tabletennis.perception.config import CAMERA_PERIOD, PerceptionConfig, VisionConfig
 from tabletennis.perception.pipeline import add_perception
+from tabletennis.world.calibration import true_plane_crossing
 from tabletennis.world.config import WorldConfig
 from tabletennis.world.launcher import Launcher, LauncherConfig
 from tabletennis.world.world import World
@@ -60,16 +61,7 @@ def session(vision: VisionConfig):
         row["t_hit"] = pred.GetOutputPort("t_hit").Eval(pc)[0]
         row["p_hit"] = pred.GetOutputPort("p_WHit").Eval(pc).copy()
         row["track_id"] = est.GetOutputPort("track_id").Eval(ec)[0]
-        prev = world.ball_state_at_now()
-        while True:
-            world.advance_to(world.time + config.event.time_step)
-            cur = world.ball_state_at_now()
-            if cur.p[1] >= PLANE.y:
-                break
-            prev = cur
-        a = (PLANE.y - prev.p[1]) / (cur.p[1] - prev.p[1])
-        row["t_cross"] = prev.t + a * (cur.t - prev.t)
-        row["p_cross"] = prev.p + a * (cur.p - prev.p)
+        row["t_cross"], row["p_cross"] = true_plane_crossing(world, PLANE.y)
         rows.append(row)
     return rows
 
