@@ -14,20 +14,24 @@ speed}.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 
-from tabletennis.world.calibration import racket_restitution, table_bounce
+from tabletennis.evaluation.calibration import racket_restitution, table_bounce
+from tabletennis.scenario import add_scenario_argument, scenario_or_default
 from tabletennis.world.config import ImpactMode, WorldConfig
 
 
-def run(*, quick: bool = False) -> dict:
+def run(*, quick: bool = False, world: WorldConfig | None = None) -> dict:
+    """world: the scenario's world (its impact mode is set per measurement)."""
+    base = world or WorldConfig()
     racket_speeds = (1.5, 3.0, 5.0, 8.0) if quick else (1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0)
     drop_speeds = (1.0, 2.4, 4.0) if quick else (1.0, 1.5, 2.4, 3.0, 4.0, 5.0)
     angles = (35, 50) if quick else (30, 35, 40, 50, 60)
     out = {}
     for mode in (ImpactMode.COMPLIANT, ImpactMode.EVENT):
-        cfg = WorldConfig(mode=mode)
+        cfg = dataclasses.replace(base, mode=mode)
         racket = {s: racket_restitution(cfg, s).normal for s in racket_speeds}
         table = {s: table_bounce(cfg, [0.0, 0.0, -s]).normal for s in drop_speeds}
         tangential = {}
@@ -56,8 +60,9 @@ def run(*, quick: bool = False) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a run of well under a minute")
+    add_scenario_argument(parser)
     args = parser.parse_args()
-    print(json.dumps(run(quick=args.quick)))
+    print(json.dumps(run(quick=args.quick, world=scenario_or_default(args.scenario).world)))
 
 
 if __name__ == "__main__":

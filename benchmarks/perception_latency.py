@@ -9,7 +9,11 @@ dropouts and outliers); every frame of each flight is then run through
   * the HittingPlanePredictor's update on the estimate (the spin-free RK4 rollout to the plane at
     PredictorConfig.max_step, through the bounce), while the ball is before the plane.
 
-    python benchmarks/perception_latency.py [--quick] [--serves N]
+    python benchmarks/perception_latency.py [--quick] [--serves N] [--scenario FILE.yaml] [--seed S]
+
+The scenario's world, launcher (on the chapter-3 area, 1.1 m x 0.3 m, unless a scenario file is given)
+and perception configs are used; --seed seeds the launcher and the camera (as in earlier versions, so
+that figures compare across them).
 
 Prints mean / median / p90 per frame; last line JSON {"ekf_us": ..., "predictor_us": ..., ...}
 (means). Goal: ekf_us + predictor_us under 1000 (one 60 Hz frame has 16 667 us).
@@ -18,6 +22,7 @@ Prints mean / median / p90 per frame; last line JSON {"ekf_us": ..., "predictor_
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 
@@ -25,12 +30,12 @@ import numpy as np
 from pydrake.systems.framework import DiscreteValues
 
 from tabletennis.ball.model import BallModel
-from tabletennis.frames import HittingPlaneConfig
-from tabletennis.perception.config import CAMERA_PERIOD, PredictorConfig, VisionConfig
+from tabletennis.perception.config import CAMERA_PERIOD, VisionConfig
 from tabletennis.perception.estimator import BallEstimator
 from tabletennis.perception.predictor import HittingPlanePredictor
 from tabletennis.perception.vision import MeasurementKind, frame_rng, measure
-from tabletennis.world.launcher import Launcher, LauncherConfig
+from tabletennis.scenario import Scenario, add_scenario_argument, load_scenario
+from tabletennis.world.launcher import Launcher
 
 
 def _flight_frames(serve, model: BallModel, camera: VisionConfig, seed: int):
@@ -55,18 +60,25 @@ def _timed_update(system, context, values: DiscreteValues) -> float:
 
 
 def run(*, quick: bool = False, serves: int | None = None, seed: int = 0,
-        predictor_step: float | None = None, verbose: bool = True) -> dict:
+        predictor_step: float | None = None, scenario: Scenario | None = None,
+        verbose: bool = True) -> dict:
     n = serves or (3 if quick else 12)
-    model = BallModel(max_step=1e-3)
-    camera = VisionConfig(seed=seed)
-    launcher = Launcher(LauncherConfig(seed=seed, target_size=(1.1, 0.3)))
-    pconfig = PredictorConfig() if predictor_step is None else PredictorConfig(
-        max_step=predictor_step)
-    plane = HittingPlaneConfig()
+    if scenario is None:
+        scenario = Scenario()
+        scenario = dataclasses.replace(
+            scenario, launcher=dataclasses.replace(scenario.launcher, target_size=(1.1, 0.3)))
+    world_model = BallModel.from_world(scenario.world)
+    model = world_model.variant(max_step=1e-3)
+    camera = dataclasses.replace(scenario.perception.vision, seed=seed)
+    launcher = Launcher(dataclasses.replace(scenario.launcher, seed=seed), model=world_model)
+    pconfig = scenario.perception.predictor
+    if predictor_step is not None:
+        pconfig = dataclasses.replace(pconfig, max_step=predictor_step)
+    plane = scenario.planner.plane
     ekf_t, pred_t = [], []
     for s in launcher.serves(n):
-        est = BallEstimator()
-        pred = HittingPlanePredictor(pconfig, plane=plane)
+        est = BallEstimator(scenario.perception.estimator, model=world_model)
+        pred = HittingPlanePredictor(pconfig, model=world_model, plane=plane)
         ec, pc = est.CreateDefaultContext(), pred.CreateDefaultContext()
         ev, pv = est.AllocateDiscreteVariables(), pred.AllocateDiscreteVariables()
         for t, z in _flight_frames(s, model, camera, seed + s.index):
@@ -109,9 +121,11 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--predictor-step", type=float, default=None,
                         help="the rollout's RK4 step [s] (default PredictorConfig.max_step)")
+    add_scenario_argument(parser)
     args = parser.parse_args()
+    scenario = load_scenario(args.scenario) if args.scenario is not None else None
     print(json.dumps(run(quick=args.quick, serves=args.serves, seed=args.seed,
-                         predictor_step=args.predictor_step)))
+                         predictor_step=args.predictor_step, scenario=scenario)))
 
 
 if __name__ == "__main__":

@@ -31,6 +31,7 @@ stage machine re-plans on it), under "closed_loop_perception".
 
     .venv/bin/python benchmarks/planner_latency.py [--quick] [--nx NX] [--nz NZ] [--seed S]
                                                    [--serves N] [--perception]
+                                                   [--scenario FILE.yaml]
 
 Last line JSON: {"vhp_ms", "ik_median_ms", "ik_p90_ms", "ik_success_rate", "landing_error_cm",
 "net_error_cm", ..., "closed_loop": {...}}; vhp_ms is the median solve time, the errors are the
@@ -40,18 +41,20 @@ largest over the grid.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 
 import numpy as np
 
 from tabletennis.ball.model import BallModel, BallState, PlaneCrossing
-from tabletennis.frames import HittingPlaneConfig
-from tabletennis.planning.hitting_point import NoHitSolution, solve_hit
+from tabletennis.errors import NoHitSolution
+from tabletennis.planning.hitting_point import solve_hit
 from tabletennis.planning.ik import HittingIK
-from tabletennis.planning.strategy import StrategyConfig, UniformStrategy
 from tabletennis.planning.planner import restart_guesses
+from tabletennis.planning.strategy import UniformStrategy
 from tabletennis.planning.strokes import stroke_for
+from tabletennis.scenario import Scenario, add_scenario_argument, scenario_or_default
 
 
 def _reachable(ik: HittingIK, p, n, rng, starts: int = 20) -> bool:
@@ -62,12 +65,16 @@ def _reachable(ik: HittingIK, p, n, rng, starts: int = 20) -> bool:
     return False
 
 
-def run(*, nx: int = 13, nz: int = 8, seed: int = 0, verbose: bool = True) -> dict:
-    plane = HittingPlaneConfig()
-    model = BallModel()
+def run(*, nx: int = 13, nz: int = 8, seed: int = 0, scenario: Scenario | None = None,
+        verbose: bool = True) -> dict:
+    """seed: the grid's velocities and the strategy's draws (as in earlier versions)."""
+    scenario = scenario or Scenario()
+    plane = scenario.planner.plane
+    model = BallModel.from_world(scenario.world)
     scene = model.scene
-    ik = HittingIK(scene=scene)
-    strategy = UniformStrategy(StrategyConfig(seed=seed), scene)
+    ik = HittingIK(scenario.planner.ik, scene=scene)
+    strategy = UniformStrategy(dataclasses.replace(scenario.planner.strategy, seed=seed),
+                               scene=scene)
     rng = np.random.default_rng(seed)
     vhp_ms, cold_ms, warm_ms, land_err, net_err = [], [], [], [], []
     reachable = successes = velocity_refused = no_return = 0
@@ -80,7 +87,7 @@ def run(*, nx: int = 13, nz: int = 8, seed: int = 0, verbose: bool = True) -> di
             target = strategy.choose(k)
             t0 = time.perf_counter()
             try:
-                sol = solve_hit(p, i, target, model)
+                sol = solve_hit(p, i, target, model, scenario.planner.hit)
             except NoHitSolution:
                 no_return += 1
                 continue
@@ -137,38 +144,43 @@ def run(*, nx: int = 13, nz: int = 8, seed: int = 0, verbose: bool = True) -> di
 
 
 def closed_loop(*, serves: int = 20, seed: int = 0, perception: bool = False,
-                verbose: bool = True) -> dict:
+                scenario: Scenario | None = None, verbose: bool = True) -> dict:
     """The closed-loop batch of the module docstring (perception: the camera, EKF and predictor of
-    tabletennis.perception feed the stage machine instead of the oracle)."""
+    tabletennis.perception feed the stage machine instead of the oracle). seed: the launcher's; the
+    camera's and the strategy's are 0 (as in earlier versions of this benchmark)."""
     from pydrake.systems.primitives import LogVectorOutput
 
     from tabletennis.control.controller import add_arm_controller
-    from tabletennis.control.postures import READY
+    from tabletennis.planning.strokes import READY
     from tabletennis.planning.oracle import OraclePredictor, predict_crossing
     from tabletennis.planning.planner import PLANNED_HIT_LAYOUT, HitPlanner
     from tabletennis.planning.stage_machine import StageMachine
-    from tabletennis.world.config import WorldConfig
-    from tabletennis.world.launcher import Launcher, LauncherConfig
+    from tabletennis.world.launcher import Launcher
     from tabletennis.world.world import World
 
-    config = WorldConfig()
-    scene = config.scene
-    model = BallModel(config.ball, config.impacts, scene)
-    plane = HittingPlaneConfig()
-    plan = Launcher(LauncherConfig(seed=seed), scene=scene, ball=config.ball,
-                    impacts=config.impacts).serves(serves)
+    scenario = scenario or Scenario()
+    scene = scenario.world.scene
+    plane = scenario.planner.plane
+    world = World(scenario.world)
+    model = world.ball_model
+    plan = Launcher(dataclasses.replace(scenario.launcher, seed=seed),
+                    model=model).serves(serves)
     windows = [predict_crossing(s.launch, model, plane) for s in plan]
     windows = [w for w in windows if w is not None]
-    world = World(config)
     b = world.builder
-    ctrl = add_arm_controller(b, world)
+    ctrl = add_arm_controller(b, world, scenario.controller)
     if perception:
         from tabletennis.perception.pipeline import add_perception
 
-        source = add_perception(b, world, plane=plane).predictor
+        p_config = dataclasses.replace(scenario.perception, vision=dataclasses.replace(
+            scenario.perception.vision, seed=0))
+        source = add_perception(b, world, p_config, plane=plane).predictor
     else:
         source = b.AddSystem(OraclePredictor(windows))
-    sm = b.AddSystem(StageMachine(HitPlanner(model=model)))
+    planner_config = dataclasses.replace(scenario.planner, strategy=dataclasses.replace(
+        scenario.planner.strategy, seed=0))
+    sm = b.AddSystem(StageMachine(HitPlanner(planner_config, model=model),
+                                  planner_config.stages))
     for name in ("valid", "t_hit", "p_WHit", "v_WHit"):
         b.Connect(source.GetOutputPort(name), sm.GetInputPort(name))
     b.Connect(world.arm_state_output, sm.arm_state_input)
@@ -233,15 +245,17 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--serves", type=int, default=None, help="closed-loop serves (0: none)")
     ap.add_argument("--perception", action="store_true",
                     help="also run the closed loop with the perception chain instead of the oracle")
+    add_scenario_argument(ap)
     args = ap.parse_args(argv)
+    scenario = scenario_or_default(args.scenario)
     nx, nz = (7, 5) if args.quick else (args.nx, args.nz)
     serves = args.serves if args.serves is not None else (6 if args.quick else 20)
-    out = run(nx=nx, nz=nz, seed=args.seed)
+    out = run(nx=nx, nz=nz, seed=args.seed, scenario=scenario)
     if serves > 0:
-        out["closed_loop"] = closed_loop(serves=serves, seed=args.seed)
+        out["closed_loop"] = closed_loop(serves=serves, seed=args.seed, scenario=scenario)
         if args.perception:
             out["closed_loop_perception"] = closed_loop(serves=serves, seed=args.seed,
-                                                        perception=True)
+                                                        perception=True, scenario=scenario)
     print(json.dumps(out))
 
 

@@ -36,16 +36,15 @@ import time
 
 import numpy as np
 
-from tabletennis.ball.model import BallModel, BallState, PlaneCrossing
-from tabletennis.ball.params import BallParams, ImpactConfig, ImpactLaw
+from tabletennis.ball.model import BallState, PlaneCrossing
+from tabletennis.ball.params import ImpactLaw
+from tabletennis.ball.spin import SpinKind
 from tabletennis.control.controller import add_arm_controller, hold_posture
-from tabletennis.control.postures import READY
-from tabletennis.frames import HittingPlaneConfig
-from tabletennis.perception.config import PerceptionConfig
+from tabletennis.evaluation.calibration import ARM_ASIDE, true_plane_crossing
 from tabletennis.perception.pipeline import add_perception
-from tabletennis.world.calibration import ARM_ASIDE, true_plane_crossing
-from tabletennis.world.config import WorldConfig
-from tabletennis.world.launcher import Launcher, LauncherConfig, SpinKind
+from tabletennis.planning.strokes import READY
+from tabletennis.scenario import Scenario, add_scenario_argument, scenario_or_default
+from tabletennis.world.launcher import Launcher
 from tabletennis.world.world import World
 
 #: Thesis Table 2.2 (cm, RMSE 200 ms after the bounce). Its caption calls y the side direction and x
@@ -63,33 +62,47 @@ AFTER_BOUNCE = 0.2      # s
 LEAD = 0.3              # s before the hitting plane
 
 
-def _world(config: WorldConfig, posture, perception: PerceptionConfig | None = None):
-    world = World(config)
-    hold_posture(world.builder, add_arm_controller(world.builder, world), posture)
-    chain = add_perception(world.builder, world, perception)
+def _world(scenario: Scenario, posture):
+    world = World(scenario.world)
+    hold_posture(world.builder, add_arm_controller(world.builder, world, scenario.controller),
+                 posture)
+    # The camera's noise as in earlier versions of this benchmark (VisionConfig's seed 0), so that
+    # its figures compare across them.
+    perception = dataclasses.replace(scenario.perception, vision=dataclasses.replace(
+        scenario.perception.vision, seed=0))
+    chain = add_perception(world.builder, world, perception, plane=scenario.planner.plane)
     world.finalize()
     world.set_arm_state(posture)
     return world, chain
 
 
-def _launcher(config: WorldConfig, seed: int, kind: SpinKind, rate: float) -> Launcher:
-    return Launcher(LauncherConfig(seed=seed, spin=kind,
-                                   spin_rate=0.0 if kind is SpinKind.NONE else rate,
-                                   target_size=(1.1, 0.3), serve_interval=(1.6, 2.0)),
-                    scene=config.scene, ball=config.ball, impacts=config.impacts)
+def _launcher(scenario: Scenario, world: World, seed: int, kind: SpinKind,
+              rate: float) -> Launcher:
+    """The scenario's launcher with this benchmark's serves (the chapter-3 area, 1.6-2 s apart)."""
+    config = dataclasses.replace(scenario.launcher, seed=seed, spin=kind,
+                                 spin_rate=0.0 if kind is SpinKind.NONE else rate,
+                                 target_size=(1.1, 0.3), serve_interval=(1.6, 2.0))
+    return Launcher(config, model=world.ball_model)
 
 
-def after_bounce_errors(*, kind: SpinKind, law: ImpactLaw, serves: int, rate: float,
-                        seed: int) -> np.ndarray:
+def _with_world(scenario: Scenario, **changes) -> Scenario:
+    return dataclasses.replace(scenario, world=dataclasses.replace(scenario.world, **changes))
+
+
+def after_bounce_errors(*, scenario: Scenario, kind: SpinKind, law: ImpactLaw, serves: int,
+                        rate: float, seed: int) -> np.ndarray:
     """(serves, 3) errors [m] of the spin-free model's position 200 ms after the bounce."""
-    config = WorldConfig(ball=BallParams(magnus=True), impacts=ImpactConfig(law=law))
-    world, chain = _world(config, ARM_ASIDE)
+    w = scenario.world
+    scenario = _with_world(scenario, ball=dataclasses.replace(w.ball, magnus=True),
+                           impacts=dataclasses.replace(w.impacts, law=law))
+    world, chain = _world(scenario, ARM_ASIDE)
     # The filter's own model: spin-free flight, the thesis's bounce law.
-    model = BallModel(dataclasses.replace(config.ball, magnus=False),
-                      ImpactConfig(law=ImpactLaw.THESIS), config.scene, max_step=1e-3)
+    model = world.ball_model.variant(max_step=1e-3, magnus=False)
+    model = type(model)(model.ball, dataclasses.replace(model.impacts, law=ImpactLaw.THESIS),
+                        model.scene, max_step=1e-3)
     est = chain.estimator
     ec = est.GetMyContextFromRoot(world.simulator.get_context())
-    plan = _launcher(config, seed, kind, rate).serves(serves)
+    plan = _launcher(scenario, world, seed, kind, rate).serves(serves)
     for s in plan:
         world.schedule_launch(s.launch)
     errors = []
@@ -110,16 +123,15 @@ def after_bounce_errors(*, kind: SpinKind, law: ImpactLaw, serves: int, rate: fl
     return np.array(errors)
 
 
-def hit_point_errors(*, serves: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def hit_point_errors(*, scenario: Scenario, serves: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """Spin-free world: |hit point error| [m] and |t_hit error| [s] 300 ms before the plane."""
-    config = WorldConfig()
-    plane = HittingPlaneConfig()
-    world, chain = _world(config, READY)
+    plane = scenario.planner.plane
+    world, chain = _world(scenario, READY)
     root = world.simulator.get_context()
     pred = chain.predictor
     pc = pred.GetMyContextFromRoot(root)
-    reference = BallModel(config.ball, config.impacts, config.scene, max_step=1e-3)
-    plan = _launcher(config, seed, SpinKind.NONE, 0.0).serves(serves)
+    reference = world.ball_model.variant(max_step=1e-3)
+    plan = _launcher(scenario, world, seed, SpinKind.NONE, 0.0).serves(serves)
     for s in plan:
         world.schedule_launch(s.launch)
     dp, dt = [], []
@@ -162,19 +174,22 @@ def _print_table(title: str, rmse: dict) -> None:
 
 
 def run(*, quick: bool = False, serves: int | None = None, spin_rate: float = 150.0,
-        seed: int = 0, verbose: bool = True) -> dict:
+        seed: int = 0, scenario: Scenario | None = None, verbose: bool = True) -> dict:
+    """seed: the launcher's (as in earlier versions of this benchmark; the camera's is 0)."""
     n = serves or (3 if quick else 10)
+    scenario = scenario or Scenario()
     wall0 = time.perf_counter()
     laws = (ImpactLaw.THESIS,) if quick else (ImpactLaw.THESIS, ImpactLaw.RIGID_SPHERE)
     tables = {}
     for law in laws:
-        tables[law] = {k.value: _rmse_cm(after_bounce_errors(kind=k, law=law, serves=n,
-                                                              rate=spin_rate, seed=seed))
+        tables[law] = {k.value: _rmse_cm(after_bounce_errors(scenario=scenario, kind=k, law=law,
+                                                              serves=n, rate=spin_rate,
+                                                              seed=seed))
                        for k in KINDS}
         if verbose:
             _print_table(f"RMSE [cm] 200 ms after the bounce, world impact law '{law.value}', "
                          f"Magnus on, spin {spin_rate:g} rad/s", tables[law])
-    dp, dt = hit_point_errors(serves=n if quick else 2 * n, seed=seed)
+    dp, dt = hit_point_errors(scenario=scenario, serves=n if quick else 2 * n, seed=seed)
     out = {"rmse_cm": tables[ImpactLaw.THESIS],
            "hit_point_error_cm_300ms": round(100.0 * float(np.mean(dp)), 3),
            "hit_point_error_cm_300ms_max": round(100.0 * float(np.max(dp)), 3),
@@ -196,10 +211,11 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="3 serves per kind, thesis law only")
     parser.add_argument("--serves", type=int, default=None, help="serves per spin kind")
     parser.add_argument("--spin-rate", type=float, default=150.0, help="rad/s")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0, help="the launcher's seed")
+    add_scenario_argument(parser)
     args = parser.parse_args()
     print(json.dumps(run(quick=args.quick, serves=args.serves, spin_rate=args.spin_rate,
-                         seed=args.seed)))
+                         seed=args.seed, scenario=scenario_or_default(args.scenario))))
 
 
 if __name__ == "__main__":

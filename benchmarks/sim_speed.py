@@ -16,6 +16,7 @@ Prints per mode: simulated seconds, wall seconds, real-time factor, racket hits;
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 
@@ -25,7 +26,8 @@ from pydrake.trajectories import PiecewisePolynomial
 from tabletennis.ball.flight import fly
 from tabletennis.ball.model import BallState
 from tabletennis.control.controller import add_arm_controller, track_trajectory
-from tabletennis.control.postures import READY
+from tabletennis.planning.strokes import READY
+from tabletennis.scenario import add_scenario_argument, scenario_or_default
 from tabletennis.world.config import ImpactMode, WorldConfig
 from tabletennis.world.world import World
 
@@ -59,8 +61,8 @@ def stroke_trajectory(strokes: int) -> tuple[PiecewisePolynomial, list[float]]:
     return traj, hit_times
 
 
-def build_world(mode: ImpactMode, traj: PiecewisePolynomial) -> World:
-    world = World(WorldConfig(mode=mode))
+def build_world(base: WorldConfig, mode: ImpactMode, traj: PiecewisePolynomial) -> World:
+    world = World(dataclasses.replace(base, mode=mode))
     track_trajectory(world.builder, add_arm_controller(world.builder, world), traj)
     world.finalize()
     world.set_arm_state(Q_READY)
@@ -92,9 +94,10 @@ def fly_back_through_bounce(p, v, duration: float, cfg: WorldConfig, h: float = 
     return p, v
 
 
-def aimed_balls(mode: ImpactMode, traj, hit_times) -> tuple[list[BallState], float]:
+def aimed_balls(base: WorldConfig, mode: ImpactMode, traj,
+                hit_times) -> tuple[list[BallState], float]:
     """Launch states meeting the racket face at each hitting time, and the peak racket speed."""
-    probe = build_world(mode, traj)
+    probe = build_world(base, mode, traj)
     cfg = probe.config
     launches, peak = [], 0.0
     for t_hit in hit_times:
@@ -112,7 +115,7 @@ def aimed_balls(mode: ImpactMode, traj, hit_times) -> tuple[list[BallState], flo
     return launches, peak
 
 
-def measure_floor(strokes: int, repeats: int) -> float:
+def measure_floor(base: WorldConfig, strokes: int, repeats: int) -> float:
     """Event-mode world with the same strokes and no ball in play: the plant + controller alone.
 
     Its real-time factor is the ceiling of the event mode on this machine; the ratio of the two says
@@ -122,21 +125,21 @@ def measure_floor(strokes: int, repeats: int) -> float:
     t_end = START + strokes * PERIOD
     walls = []
     for _ in range(repeats):
-        world = build_world(ImpactMode.EVENT, traj)
+        world = build_world(base, ImpactMode.EVENT, traj)
         wall0 = time.perf_counter()
         world.advance_to(t_end)
         walls.append(time.perf_counter() - wall0)
     return t_end / min(walls)
 
 
-def measure(mode: ImpactMode, strokes: int, repeats: int) -> dict:
+def measure(base: WorldConfig, mode: ImpactMode, strokes: int, repeats: int) -> dict:
     """Times `repeats` identical runs; the machine is noisy, so the fastest is the figure."""
     traj, hit_times = stroke_trajectory(strokes)
-    launches, peak = aimed_balls(mode, traj, hit_times)
+    launches, peak = aimed_balls(base, mode, traj, hit_times)
     t_end = START + strokes * PERIOD
     walls, hits = [], []
     for _ in range(repeats):
-        world = build_world(mode, traj)
+        world = build_world(base, mode, traj)
         for s in launches:
             world.schedule_launch(s)
         wall0 = time.perf_counter()
@@ -151,17 +154,20 @@ def measure(mode: ImpactMode, strokes: int, repeats: int) -> dict:
             "balls": len(launches), "peak_racket_speed": peak}
 
 
-def run(*, quick: bool = False, strokes: int | None = None, repeats: int = 3) -> dict:
+def run(*, quick: bool = False, strokes: int | None = None, repeats: int = 3,
+        world: WorldConfig | None = None) -> dict:
+    """world: the scenario's world (its impact mode is set per measurement)."""
+    base = world or WorldConfig()
     strokes = strokes or (2 if quick else 8)
     results = {}
     for mode in (ImpactMode.EVENT, ImpactMode.COMPLIANT):
-        r = measure(mode, strokes, repeats)
+        r = measure(base, mode, strokes, repeats)
         results[mode.value] = r
         print(f"{mode.value:9s}: {r['sim_s']:.2f} s simulated in {r['wall_s']:.2f} s wall = "
               f"{r['rtf']:.1f}x real time (best of {repeats}; median {r['rtf_median']:.1f}x); "
               f"{r['racket_hits']}/{r['balls']} balls hit "
               f"(peak racket speed {r['peak_racket_speed']:.1f} m/s)", flush=True)
-    floor = measure_floor(strokes, repeats)
+    floor = measure_floor(base, strokes, repeats)
     print(f"no ball  : {floor:.1f}x real time (the plant and controller alone: event mode's "
           f"ceiling; event mode reaches {results['event']['rtf'] / floor:.0%} of it)", flush=True)
     return {"event_rtf": round(results["event"]["rtf"], 2),
@@ -178,8 +184,10 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="a run of well under a minute")
     parser.add_argument("--strokes", type=int, default=None, help="strokes (balls) per mode")
     parser.add_argument("--repeats", type=int, default=3, help="timed runs per mode (best counts)")
+    add_scenario_argument(parser)
     args = parser.parse_args()
-    print(json.dumps(run(quick=args.quick, strokes=args.strokes, repeats=args.repeats)))
+    print(json.dumps(run(quick=args.quick, strokes=args.strokes, repeats=args.repeats,
+                         world=scenario_or_default(args.scenario).world)))
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 """Serve balls at an idle arm: where each ball bounced, and a Meshcat recording as one HTML file.
 
     python examples/serve_balls.py --serves 6 --out out/serve_balls.html [--mode compliant]
+                                   [--scenario scenarios/thesis_chapter2.yaml] [--seed S]
 
 The arm holds its ready posture under inverse-dynamics control while the launcher serves seeded random
 balls over the thesis's 2 m x 0.75 m area at the robot's end of the table. For each serve the script
@@ -11,6 +12,7 @@ robot's end plane; the recording is a self-contained HTML file that plays offlin
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -18,39 +20,49 @@ from pathlib import Path
 import numpy as np
 from pydrake.geometry import Meshcat
 
-from tabletennis.ball.model import BallModel, BallState, PlaneCrossing
+from tabletennis.ball.model import BallState, PlaneCrossing
 from tabletennis.control.controller import add_arm_controller, hold_posture
-from tabletennis.control.postures import READY
-from tabletennis.world.config import ImpactMode, WorldConfig
-from tabletennis.world.launcher import Launcher, LauncherConfig
+from tabletennis.planning.strokes import READY
+from tabletennis.scenario import Scenario, load_scenario
+from tabletennis.world.config import ImpactMode
+from tabletennis.world.launcher import Launcher
 from tabletennis.world.world import World
 
 AFTER_LAST = 1.2   # s simulated after the last ball crosses the robot's end
 
 
-def build(config: WorldConfig, meshcat: Meshcat | None = None) -> World:
+def build(scenario: Scenario, meshcat: Meshcat | None = None) -> World:
     """The closed loop: the world, and the controller holding the arm at READY."""
-    world = World(config, meshcat=meshcat)
-    hold_posture(world.builder, add_arm_controller(world.builder, world), READY)
+    world = World(scenario.world, meshcat=meshcat)
+    hold_posture(world.builder, add_arm_controller(world.builder, world, scenario.controller),
+                 READY)
     world.finalize()
     world.set_arm_state(READY)
     return world
 
 
-def run(*, serves: int = 6, mode: str = "event", seed: int = 0, out: Path | None = None,
-        verbose: bool = True) -> dict:
-    """Simulates `serves` serves; returns a summary dict (and writes the recording to `out`)."""
+def run(*, serves: int = 6, mode: str | None = None, seed: int | None = None,
+        scenario: Scenario | None = None, out: Path | None = None, verbose: bool = True) -> dict:
+    """Simulates `serves` serves of `scenario` (the thesis's chapter-2 defaults if None), its impact
+    mode and seed replaced by `mode` and `seed` if given; returns a summary dict (and writes the
+    recording to `out`)."""
     if serves < 1:
         raise ValueError(f"serves must be at least 1, got {serves}")
-    config = WorldConfig(mode=ImpactMode(mode))
+    scenario = scenario or Scenario()
+    if seed is not None:
+        scenario = scenario.with_seed(seed)
+    if mode is not None:
+        scenario = dataclasses.replace(
+            scenario, world=dataclasses.replace(scenario.world, mode=ImpactMode(mode)))
+    config = scenario.world
+    mode, seed = config.mode.value, scenario.seed
     meshcat = Meshcat() if out is not None else None
     if meshcat is not None:
         # From beside and behind the robot, looking down the table towards the launcher.
         meshcat.SetCameraPose(np.array([2.2, 1.4, 0.4]), np.array([0.0, -1.2, -0.9]))
-    world = build(config, meshcat)
+    world = build(scenario, meshcat)
 
-    launcher = Launcher(LauncherConfig(seed=seed), scene=config.scene, ball=config.ball,
-                        impacts=config.impacts)
+    launcher = Launcher(scenario.launcher, model=world.ball_model)
     plan = launcher.serves(serves)
     for s in plan:
         world.schedule_launch(s.launch)
@@ -58,7 +70,7 @@ def run(*, serves: int = 6, mode: str = "event", seed: int = 0, out: Path | None
         world.visualizer.StartRecording()
 
     end_plane = PlaneCrossing("robot_end", 1, config.scene.y_robot_end)
-    model = BallModel(config.ball, config.impacts, config.scene)
+    model = world.ball_model
     rows = []
     wall0 = time.perf_counter()
     for k, s in enumerate(plan):
@@ -113,13 +125,17 @@ def run(*, serves: int = 6, mode: str = "event", seed: int = 0, out: Path | None
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--serves", type=int, default=6)
-    parser.add_argument("--mode", choices=[m.value for m in ImpactMode], default="event")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--scenario", type=Path, default=None,
+                        help="a scenario YAML file (default: the thesis's chapter-2 setup)")
+    parser.add_argument("--mode", choices=[m.value for m in ImpactMode], default=None,
+                        help="the impact mode (default: the scenario's)")
+    parser.add_argument("--seed", type=int, default=None, help="the seed (default: the scenario's)")
     parser.add_argument("--out", type=Path, default=Path("out/serve_balls.html"),
                         help="where to write the HTML recording")
     parser.add_argument("--no-recording", action="store_true")
     args = parser.parse_args()
-    summary = run(serves=args.serves, mode=args.mode, seed=args.seed,
+    scenario = load_scenario(args.scenario) if args.scenario is not None else None
+    summary = run(serves=args.serves, mode=args.mode, seed=args.seed, scenario=scenario,
                   out=None if args.no_recording else args.out)
     print(json.dumps({k: v for k, v in summary.items() if k != "rows"}))
 

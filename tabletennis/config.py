@@ -6,7 +6,11 @@ lists, numbers, strings) and back, and rejects unknown keys and wrongly typed va
 names the field.
 
     cfg = load_yaml(WorldConfig, "world.yaml")
-    cfg = from_dict(WorldConfig, {"mode": "event", "time_step": 0.002})
+    cfg = from_dict(WorldConfig, {"mode": "event", "event": {"time_step": 0.002}})
+
+An unknown key is an error naming its whole path (e.g. `unknown field WorldConfig.ball.drag_coefficent;
+valid fields of WorldConfig.ball are [...]`); the root's name is `where` (the Scenario loader calls it
+`scenario`).
 """
 
 from __future__ import annotations
@@ -37,9 +41,11 @@ def from_dict(cls: type[T], data: Any, *, where: str | None = None) -> T:
         raise ConfigError(f"{where}: expected a mapping of fields, got {type(data).__name__} {data!r}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
-    unknown = sorted(set(data) - set(fields))
+    unknown = sorted(set(data) - set(fields), key=str)
     if unknown:
-        raise ConfigError(f"{where}: unknown field(s) {unknown}; valid fields are {sorted(fields)}")
+        paths = ", ".join(f"{where}.{k}" for k in unknown)
+        raise ConfigError(f"unknown field{'s' if len(unknown) > 1 else ''} {paths}; valid fields "
+                          f"of {where} are {sorted(fields)}")
     kwargs = {}
     for name, value in data.items():
         kwargs[name] = _convert(hints[name], value, f"{where}.{name}")
@@ -70,7 +76,10 @@ def load_yaml(cls: type[T], path: str | Path) -> T:
             data = yaml.safe_load(f)
         except yaml.YAMLError as e:
             raise ConfigError(f"config file {str(path)!r} is not valid YAML: {e}") from e
-    return from_dict(cls, data, where=f"{cls.__name__} ({path.name})")
+    try:
+        return from_dict(cls, data, where=cls.__name__)
+    except ConfigError as e:
+        raise ConfigError(f"{path}: {e}") from None
 
 
 def _convert(tp: Any, value: Any, where: str) -> Any:

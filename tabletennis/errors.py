@@ -1,7 +1,7 @@
-"""The project's one exceptions module.
+"""The project's one exceptions module: every error class the package raises on purpose is here.
 
-Every error raised on purpose derives from `TableTennisError`, and its message names the bad value and
-what was expected.
+Every error derives from `TableTennisError`, and its message names the bad value and what was
+expected. Those that describe a bad value also derive from ValueError.
 """
 
 
@@ -19,3 +19,20 @@ class ServeError(TableTennisError, ValueError):
 
 class DataFormatError(TableTennisError, ValueError):
     """An input file (measured ball states, learned primitives, ...) is malformed or truncated."""
+
+
+class ShootingError(TableTennisError):
+    """A shooting solve met a degenerate flight (ball/shooting.py)."""
+
+
+class NoHitSolution(TableTennisError):
+    """No outgoing velocity returns the ball to the target over the net at the wanted height."""
+
+
+class EstimatorError(TableTennisError, ValueError):
+    """Bad input to the ball filter's models (wrong shape, non-finite values, negative time)."""
+
+
+class RacketSpeedError(TableTennisError):
+    """The racket moved faster than the world's hit detection assumes (EventConfig's racket bounds):
+    the bound that tripped is named; impacts could otherwise be missed."""

@@ -31,7 +31,8 @@ R_WB = np.array([[0.0, -1.0, 0.0],
                  [-1.0, 0.0, 0.0],
                  [0.0, 0.0, -1.0]])
 
-GRAVITY_W = np.array([0.0, 0.0, -9.81])  # m/s^2; the thesis's g (SL uses 9.802).
+#: The world's up axis z_W (the normal of the table, the floor and every horizontal surface).
+UP_W = np.array([0.0, 0.0, 1.0])
 
 
 @dataclass(frozen=True)

@@ -48,18 +48,40 @@ def symplectic_euler_step(p: np.ndarray, v: np.ndarray, dt: float,
     return p + v_next * dt, v_next
 
 
+def _acc(ux: float, uy: float, uz: float, C: float, g: float, k: float, wx: float, wy: float,
+         wz: float) -> tuple[float, float, float]:
+    """acceleration() on floats: the RK4 stages' hot path (numpy's per-call cost dominates 3-vectors)."""
+    c = -C * math.sqrt(ux * ux + uy * uy + uz * uz)
+    ax, ay, az = c * ux, c * uy, c * uz - g
+    if k != 0.0:
+        ax += k * (wy * uz - wz * uy)
+        ay += k * (wz * ux - wx * uz)
+        az += k * (wx * uy - wy * ux)
+    return ax, ay, az
+
+
 def rk4_step(p: np.ndarray, v: np.ndarray, w: np.ndarray, h: float,
              ball: BallParams) -> tuple[np.ndarray, np.ndarray]:
-    """One classical RK4 step of the free flight over h seconds."""
-    k1v = acceleration(v, w, ball)
-    v2 = v + 0.5 * h * k1v
-    k2v = acceleration(v2, w, ball)
-    v3 = v + 0.5 * h * k2v
-    k3v = acceleration(v3, w, ball)
-    v4 = v + h * k3v
-    k4v = acceleration(v4, w, ball)
-    p_next = p + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
-    v_next = v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+    """One classical RK4 step of the free flight over h seconds (on floats: about 3x faster than the
+    same arithmetic on numpy 3-vectors, and the same numbers)."""
+    C, g, k = ball.drag_C, ball.gravity, ball.magnus_K
+    vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
+    wx, wy, wz = (float(w[0]), float(w[1]), float(w[2])) if k != 0.0 else (0.0, 0.0, 0.0)
+    hh = 0.5 * h
+    a1x, a1y, a1z = _acc(vx, vy, vz, C, g, k, wx, wy, wz)
+    v2x, v2y, v2z = vx + hh * a1x, vy + hh * a1y, vz + hh * a1z
+    a2x, a2y, a2z = _acc(v2x, v2y, v2z, C, g, k, wx, wy, wz)
+    v3x, v3y, v3z = vx + hh * a2x, vy + hh * a2y, vz + hh * a2z
+    a3x, a3y, a3z = _acc(v3x, v3y, v3z, C, g, k, wx, wy, wz)
+    v4x, v4y, v4z = vx + h * a3x, vy + h * a3y, vz + h * a3z
+    a4x, a4y, a4z = _acc(v4x, v4y, v4z, C, g, k, wx, wy, wz)
+    h6 = h / 6.0
+    p_next = np.array([float(p[0]) + h6 * (vx + 2.0 * v2x + 2.0 * v3x + v4x),
+                       float(p[1]) + h6 * (vy + 2.0 * v2y + 2.0 * v3y + v4y),
+                       float(p[2]) + h6 * (vz + 2.0 * v2z + 2.0 * v3z + v4z)])
+    v_next = np.array([vx + h6 * (a1x + 2.0 * a2x + 2.0 * a3x + a4x),
+                       vy + h6 * (a1y + 2.0 * a2y + 2.0 * a3y + a4y),
+                       vz + h6 * (a1z + 2.0 * a2z + 2.0 * a3z + a4z)])
     return p_next, v_next
 
 

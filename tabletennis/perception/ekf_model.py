@@ -33,18 +33,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tabletennis.ball.events import Direction, PlaneSurfaces, plane_root
 from tabletennis.ball.flight import acceleration, symplectic_euler_step
 from tabletennis.ball.impact import table_bounce
 from tabletennis.ball.params import BallParams, ImpactLaw, SurfaceCoefficients
-from tabletennis.errors import TableTennisError
-from tabletennis.frames import SceneConfig
+from tabletennis.errors import EstimatorError
+from tabletennis.frames import UP_W, SceneConfig
 
 #: The measurement matrix: the camera sees the ball's position.
 H_POSITION = np.hstack([np.eye(3), np.zeros((3, 3))])
-
-
-class EstimatorError(TableTennisError, ValueError):
-    """Bad input to the ball filter's models (wrong shape, non-finite values, negative time)."""
 
 
 @dataclass(frozen=True)
@@ -82,7 +79,8 @@ class FilterDynamics:
         self.table = table
         self.scene = scene
         self.max_step = float(max_step)
-        self.z_contact = scene.table_top_z + self.ball.radius
+        self._planes = PlaneSurfaces(scene, self.ball.radius)
+        self.z_contact = self._planes.z_table
         e_t, e_n = table.tangential_factor, table.normal_restitution
         self.E = np.diag([e_t, e_t, -e_n])
         self._I_E = np.eye(3) - self.E
@@ -94,27 +92,23 @@ class FilterDynamics:
             return np.zeros((3, 3))
         return -self.ball.drag_C * (speed * _I3 + np.outer(v, v) / speed)
 
-    def _over_table(self, p: np.ndarray) -> bool:
-        s = self.scene
-        return (abs(float(p[0])) <= 0.5 * s.table_width
-                and s.y_opponent_end <= float(p[1]) <= s.y_robot_end)
-
     def _bounce_step(self, p, v, p1, v1, h, M):
-        """The step's bounce, if its straight segment p + s v1 reaches z_c over the table:
-        (p_end, v_end, tau, p_c, F_step or None)."""
-        zc = self.z_contact
-        if not (p[2] >= zc > p1[2] and v1[2] < 0.0):
+        """The step's bounce, if its straight segment p + s h v1 reaches z_c over the table:
+        (p_end, v_end, tau, p_c, F_step or None). The segment is the step's Hermite cubic with both
+        tangents v1 (events.plane_root)."""
+        s = plane_root(p, v1, p1, v1, h, 2, self.z_contact, Direction.DOWN)
+        if s is None:
             return None
-        tau = (zc - float(p[2])) / float(v1[2])
+        tau = s * h
         p_c = p + tau * v1
-        if not self._over_table(p_c):
+        if not self._planes.over_table(p_c):
             return None
         v2 = table_bounce(v1, np.zeros(3), self.table, ImpactLaw.THESIS, self.ball)[0]
         p_end = p_c + (h - tau) * v2
         F = None
         if M is not None:
-            dtau_dp = -_EZ / float(v1[2])
-            dtau_dv1 = -tau * _EZ / float(v1[2])
+            dtau_dp = -UP_W / float(v1[2])
+            dtau_dv1 = -tau * UP_W / float(v1[2])
             w = self._I_E @ v1
             F = np.zeros((6, 6))
             F[:3, :3] = _I3 + np.outer(w, dtau_dp)
@@ -184,7 +178,6 @@ class FilterDynamics:
 
 
 _I3 = np.eye(3)
-_EZ = np.array([0.0, 0.0, 1.0])
 _Q_BLOCKS = (np.block([[np.eye(3), np.zeros((3, 3))], [np.zeros((3, 3)), np.zeros((3, 3))]]),
              np.block([[np.zeros((3, 3)), np.eye(3)], [np.eye(3), np.zeros((3, 3))]]),
              np.block([[np.zeros((3, 3)), np.zeros((3, 3))], [np.zeros((3, 3)), np.eye(3)]]))

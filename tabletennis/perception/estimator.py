@@ -42,9 +42,9 @@ from filterpy.kalman import ExtendedKalmanFilter
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 from scipy.stats import chi2
 
-from tabletennis.ball.params import BallParams, ImpactConfig
+from tabletennis.ball.model import BallModel
 from tabletennis.config import from_dict
-from tabletennis.frames import SceneConfig
+from tabletennis.errors import ConfigError
 from tabletennis.perception.config import EstimatorConfig
 from tabletennis.perception.ekf_model import (H_POSITION, FilterDynamics, initial_state,
                                               mahalanobis_sq, process_noise)
@@ -79,21 +79,116 @@ def _h(x):
     return x[:3]
 
 
+class BallFilter:
+    """The filter's track logic (module docstring) on the state vector, with no Drake in it.
+
+    filterpy's ExtendedKalmanFilter is a workspace here: every call loads it from the state vector and
+    stores the result back, so the Context's state is all there is.
+    """
+
+    def __init__(self, config: EstimatorConfig, dynamics: FilterDynamics):
+        self.config = config
+        self.dynamics = dynamics
+        self.R = np.diag(np.square(config.measurement_std))
+        self.gate = float(chi2.ppf(config.gate_probability, df=3))
+        self._ekf = _BallEkf(dynamics)
+
+    def step(self, s: np.ndarray, t_m: float, z: np.ndarray | None) -> None:
+        """One frame of the track logic on the state vector s (in place); z None: no measurement."""
+        c = self.config
+        s[_T_FRAME] = t_m
+        if s[_HAS] > 0.5:
+            self._predict(s, t_m)
+            if z is not None:
+                y = z - s[_X][:3]
+                S = s[_P].reshape(6, 6)[:3, :3] + self.R
+                if mahalanobis_sq(y, S) <= self.gate:
+                    self._correct(s, z)
+                    s[_T_UPD] = t_m
+                    s[_N_UPD] += 1
+                    s[_REJ] = 0
+                    s[_N_CAND] = 0
+                else:
+                    s[_REJ] += 1
+                    if self._candidate(s, z, t_m) and s[_REJ] >= c.reinit_rejections:
+                        return
+            if t_m - s[_T_UPD] > c.max_coast + 1e-9:
+                s[_HAS] = 0.0
+            return
+        if z is not None:
+            self._candidate(s, z, t_m)
+
+    def _predict(self, s: np.ndarray, t: float) -> None:
+        dt = t - s[_T_EST]
+        if dt <= 0.0:
+            return
+        ekf = self._ekf
+        ekf.x = s[_X].copy()
+        ekf.P = s[_P].reshape(6, 6).copy()
+        ekf.Q = process_noise(dt, self.config.acceleration_psd)
+        ekf.dt = dt
+        ekf.predict()
+        P = ekf.P
+        if ekf.transition.bounced:
+            P = P.copy()
+            P[3:, 3:] += self.config.bounce_velocity_std ** 2 * np.eye(3)
+        s[_X] = ekf.x
+        s[_P] = (0.5 * (P + P.T)).ravel()
+        s[_T_EST] = t
+
+    def _correct(self, s: np.ndarray, z: np.ndarray) -> None:
+        ekf = self._ekf
+        ekf.x = s[_X].copy()
+        ekf.P = s[_P].reshape(6, 6).copy()
+        ekf.update(z, _h_jacobian, _h, R=self.R)
+        s[_X] = ekf.x
+        s[_P] = (0.5 * (ekf.P + ekf.P.T)).ravel()
+
+    def _candidate(self, s: np.ndarray, z: np.ndarray, t: float) -> bool:
+        """Adds an unexplained measurement to the candidates; starts a track (returns True) when it
+        agrees with the two before it (the module docstring's rule)."""
+        c = self.config
+        n = int(s[_N_CAND])
+        cands = [(s[_CAND + 4 * k:_CAND + 4 * k + 3].copy(), s[_CAND + 4 * k + 3]) for k in range(n)]
+        cands = [(p, tc) for p, tc in cands if t - tc <= c.max_coast + 1e-9]
+        if len(cands) == 2:
+            (pa, ta), (pb, tb) = cands
+            v = (pb - pa) / (tb - ta)
+            predicted = pb + v * (t - tb)
+            if (float(np.linalg.norm(v)) <= c.max_speed
+                    and float(np.linalg.norm(z - predicted)) <= c.init_tolerance
+                    and (s[_HAS] < 0.5 or s[_REJ] >= c.reinit_rejections)):
+                x, P = initial_state(np.array([pa, pb, z]), np.array([ta, tb, t]),
+                                     self.dynamics.ball, self.R, c.init_velocity_std)
+                s[_X] = x
+                s[_P] = P.ravel()
+                s[_T_EST] = s[_T_UPD] = t
+                s[_HAS] = 1.0
+                s[_ID] += 1
+                s[_N_UPD] = 3
+                s[_REJ] = 0
+                s[_N_CAND] = 0
+                return True
+            cands = cands[1:]
+        cands.append((z.copy(), t))
+        s[_N_CAND] = len(cands)
+        for k, (p, tc) in enumerate(cands):
+            s[_CAND + 4 * k:_CAND + 4 * k + 3] = p
+            s[_CAND + 4 * k + 3] = tc
+        return False
+
+
 class BallEstimator(LeafSystem):
     """EKF of the ball's position and velocity (see the module docstring for ports and state)."""
 
-    def __init__(self, config: EstimatorConfig | dict | None = None, *,
-                 ball: BallParams | None = None, impacts: ImpactConfig | None = None,
-                 scene: SceneConfig | None = None, offset: float = 0.0):
+    def __init__(self, config: EstimatorConfig | dict, *, model: BallModel, offset: float = 0.0):
         super().__init__()
         self.config = config = config if isinstance(config, EstimatorConfig) else from_dict(
             EstimatorConfig, config)
-        impacts = impacts or ImpactConfig()
-        self.dynamics = FilterDynamics(ball or BallParams(), impacts.table, scene or SceneConfig(),
-                                       config.max_step)
-        self.R = np.diag(np.square(config.measurement_std))
-        self.gate = float(chi2.ppf(config.gate_probability, df=3))
-        self._ekf = _BallEkf(self.dynamics)
+        if not isinstance(model, BallModel):
+            raise ConfigError(f"BallEstimator needs the scenario's BallModel, got {model!r}")
+        self.filter = BallFilter(config, FilterDynamics(model.ball, model.impacts.table,
+                                                        model.scene, config.max_step))
 
         x0 = np.zeros(_SIZE)
         x0[_P] = np.eye(6).ravel()
@@ -131,7 +226,7 @@ class BallEstimator(LeafSystem):
         z = np.asarray(self._p_meas.Eval(context), dtype=float)
         if valid and not np.all(np.isfinite(z)):
             valid = False
-        step(s, t_m, z if valid else None, self)
+        self.filter.step(s, t_m, z if valid else None)
         discrete_state.get_mutable_vector(self._state).set_value(s)
 
     # Helpers for tests and logs -----------------------------------------------------------------
@@ -139,91 +234,3 @@ class BallEstimator(LeafSystem):
         """(x_hat, P (6, 6), has_track, t_estimate) held in `context`."""
         s = context.get_discrete_state(self._state).get_value()
         return s[_X].copy(), s[_P].reshape(6, 6).copy(), bool(s[_HAS] > 0.5), float(s[_T_EST])
-
-
-def step(s: np.ndarray, t_m: float, z: np.ndarray | None, est: BallEstimator) -> None:
-    """One frame of the track logic on the state vector s (in place); z None: no measurement."""
-    c = est.config
-    s[_T_FRAME] = t_m
-    if s[_HAS] > 0.5:
-        _predict(s, t_m, est)
-        if z is not None:
-            y = z - s[_X][:3]
-            S = s[_P].reshape(6, 6)[:3, :3] + est.R
-            if mahalanobis_sq(y, S) <= est.gate:
-                _correct(s, z, est)
-                s[_T_UPD] = t_m
-                s[_N_UPD] += 1
-                s[_REJ] = 0
-                s[_N_CAND] = 0
-            else:
-                s[_REJ] += 1
-                if _candidate(s, z, t_m, est) and s[_REJ] >= c.reinit_rejections:
-                    return
-        if t_m - s[_T_UPD] > c.max_coast + 1e-9:
-            s[_HAS] = 0.0
-        return
-    if z is not None:
-        _candidate(s, z, t_m, est)
-
-
-def _predict(s: np.ndarray, t: float, est: BallEstimator) -> None:
-    dt = t - s[_T_EST]
-    if dt <= 0.0:
-        return
-    ekf = est._ekf
-    ekf.x = s[_X].copy()
-    ekf.P = s[_P].reshape(6, 6).copy()
-    ekf.Q = process_noise(dt, est.config.acceleration_psd)
-    ekf.dt = dt
-    ekf.predict()
-    P = ekf.P
-    if ekf.transition.bounced:
-        P = P.copy()
-        P[3:, 3:] += est.config.bounce_velocity_std ** 2 * np.eye(3)
-    s[_X] = ekf.x
-    s[_P] = (0.5 * (P + P.T)).ravel()
-    s[_T_EST] = t
-
-
-def _correct(s: np.ndarray, z: np.ndarray, est: BallEstimator) -> None:
-    ekf = est._ekf
-    ekf.x = s[_X].copy()
-    ekf.P = s[_P].reshape(6, 6).copy()
-    ekf.update(z, _h_jacobian, _h, R=est.R)
-    s[_X] = ekf.x
-    s[_P] = (0.5 * (ekf.P + ekf.P.T)).ravel()
-
-
-def _candidate(s: np.ndarray, z: np.ndarray, t: float, est: BallEstimator) -> bool:
-    """Adds an unexplained measurement to the candidates; starts a track (returns True) when it
-    agrees with the two before it (the module docstring's rule)."""
-    c = est.config
-    n = int(s[_N_CAND])
-    cands = [(s[_CAND + 4 * k:_CAND + 4 * k + 3].copy(), s[_CAND + 4 * k + 3]) for k in range(n)]
-    cands = [(p, tc) for p, tc in cands if t - tc <= c.max_coast + 1e-9]
-    if len(cands) == 2:
-        (pa, ta), (pb, tb) = cands
-        v = (pb - pa) / (tb - ta)
-        predicted = pb + v * (t - tb)
-        if (float(np.linalg.norm(v)) <= c.max_speed
-                and float(np.linalg.norm(z - predicted)) <= c.init_tolerance
-                and (s[_HAS] < 0.5 or s[_REJ] >= c.reinit_rejections)):
-            x, P = initial_state(np.array([pa, pb, z]), np.array([ta, tb, t]), est.dynamics.ball,
-                                 est.R, c.init_velocity_std)
-            s[_X] = x
-            s[_P] = P.ravel()
-            s[_T_EST] = s[_T_UPD] = t
-            s[_HAS] = 1.0
-            s[_ID] += 1
-            s[_N_UPD] = 3
-            s[_REJ] = 0
-            s[_N_CAND] = 0
-            return True
-        cands = cands[1:]
-    cands.append((z.copy(), t))
-    s[_N_CAND] = len(cands)
-    for k, (p, tc) in enumerate(cands):
-        s[_CAND + 4 * k:_CAND + 4 * k + 3] = p
-        s[_CAND + 4 * k + 3] = tc
-    return False

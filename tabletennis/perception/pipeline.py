@@ -8,8 +8,9 @@
     world.ball_state_output -> VisionSystem -> BallEstimator -> HittingPlanePredictor
 
 Each block runs at the camera rate, the filter `estimator.delay` after the frame and the predictor
-`predictor.delay` after the filter (config.py). The camera is told the world's plant step in event
-mode (the ball readout then holds the next step's state, vision.py); a compliant world is continuous.
+`predictor.delay` after the filter (config.py). The filter and the predictor fly the world's ball
+model (`world.ball_model`); the camera stamps its captures by the world's ball readout step
+(`world.ball_readout_step`: a discrete plant's readout holds the next step's state, vision.py).
 """
 
 from __future__ import annotations
@@ -34,20 +35,17 @@ class Perception:
     predictor: HittingPlanePredictor
 
 
-def add_perception(builder: DiagramBuilder, world, config: PerceptionConfig | None = None, *,
-                   plane: HittingPlaneConfig | None = None) -> Perception:
+def add_perception(builder: DiagramBuilder, world, config: PerceptionConfig, *,
+                   plane: HittingPlaneConfig) -> Perception:
     """Adds and connects the chain to `world` (a tabletennis.world.World, not yet finalized)."""
-    config = config or PerceptionConfig()
-    wc = world.config
-    source_step = wc.event.time_step if world.event_mode else 0.0
-    vision = builder.AddSystem(VisionSystem(config.vision, source_step=source_step))
+    vision = builder.AddSystem(VisionSystem(config.vision, source_step=world.ball_readout_step))
     vision.set_name("vision")
     t0 = config.vision.offset
-    estimator = builder.AddSystem(BallEstimator(config.estimator, ball=wc.ball,
-                                                impacts=wc.impacts, scene=wc.scene, offset=t0))
+    estimator = builder.AddSystem(BallEstimator(config.estimator, model=world.ball_model,
+                                                offset=t0))
     estimator.set_name("ball_estimator")
     predictor = builder.AddSystem(HittingPlanePredictor(
-        config.predictor, plane=plane, ball=wc.ball, impacts=wc.impacts, scene=wc.scene,
+        config.predictor, model=world.ball_model, plane=plane,
         offset=t0 + config.estimator.delay))
     predictor.set_name("hitting_plane_predictor")
     builder.Connect(world.ball_state_output, vision.GetInputPort("ball_state"))

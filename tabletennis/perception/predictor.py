@@ -3,9 +3,9 @@
 The thesis (section 2.3.1) starts the stroke from the predicted time t_hp to the ball's intersection
 with a fixed virtual hitting plane in front of the robot, and the intersection x_hp. Here the plane
 is y = HittingPlaneConfig.y (frames.py). From the filter's estimate the predictor rolls the
-reference ball model forward (spin-free: tabletennis.ball's RK4 flight and table impact law, with
-the coarse step PredictorConfig.max_step and its own event location, `PredictionModel`) through the
-table bounce until the ball's centre crosses the plane, and reports (pure function `predict_hit`):
+reference ball model forward (spin-free, with the coarse step PredictorConfig.max_step and planar
+surfaces: `prediction_model`) through the table bounce until the ball's centre crosses the plane, and
+reports (pure function `predict_hit`):
 
     status  0 OK               the ball crosses the plane at t_hit
             1 NO_TRACK         the filter holds no track
@@ -38,7 +38,6 @@ Output ports:
 
 from __future__ import annotations
 
-import dataclasses
 import enum
 import math
 from dataclasses import dataclass
@@ -46,13 +45,10 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from tabletennis.ball.flight import hermite, rk4_step
-from tabletennis.ball.impact import surface_impact
-from tabletennis.ball.model import BallState
-from tabletennis.ball.params import BallParams, ImpactConfig
+from tabletennis.ball.model import BallModel, BallState, Geometry, PlaneCrossing
 from tabletennis.config import from_dict
 from tabletennis.errors import ConfigError
-from tabletennis.frames import HittingPlaneConfig, SceneConfig
+from tabletennis.frames import HittingPlaneConfig
 from tabletennis.perception.config import PredictorConfig
 
 
@@ -88,150 +84,34 @@ def _refused(status: PredictionStatus) -> HitPrediction:
     return HitPrediction(status, math.nan, _nan3(), _nan3(), _nan3(), math.nan)
 
 
-class PredictionModel:
-    """The predictor's rollout: the spin-free reference flight and table bounce, coarse and fast.
-
-    A BallModel.simulate rollout to the plane costs about 1.5 ms even at a 40 ms step, most of it in
-    the 40-step bisections that locate the bounce and the crossing. This rollout flies the same
-    model (`rk4_step` of tabletennis.ball.flight, the table's impact law `surface_impact` of
-    tabletennis.ball.impact) with steps of `max_step`, and locates each event inside a step as the
-    root of the step's cubic Hermite interpolant by a few safeguarded Newton iterations, then flies
-    RK4 exactly to it. Events: the table's top face (contact height table_top_z + radius, the
-    contact point over the table), the net (the ball's centre passing the net's plane lower than its
-    top plus a radius, within its length plus a radius), the floor, and the plane. Not modelled:
-    the table's edges and side faces (a ball hitting them is out of play anyway). The tests hold it
-    to BallModel at a 1 ms step within 1 mm and 0.1 ms at the default 50 ms step.
-    """
-
-    def __init__(self, ball: BallParams | None = None, impacts: ImpactConfig | None = None,
-                 scene: SceneConfig | None = None, max_step: float = 0.05):
-        if not (math.isfinite(max_step) and max_step > 0):
-            raise ConfigError(f"PredictionModel.max_step must be positive, got {max_step!r}")
-        self.ball = dataclasses.replace(ball or BallParams(), magnus=False)
-        self.impacts = impacts or ImpactConfig()
-        self.scene = scene = scene or SceneConfig()
-        self.max_step = float(max_step)
-        r = self.ball.radius
-        self.z_table = scene.table_top_z + r
-        self.z_floor = scene.floor_z + r
-        self.z_net = scene.net_top_z + r
-        self.x_net = scene.net_half_length + r
-
-    def _over_table(self, p) -> bool:
-        s = self.scene
-        return abs(p[0]) <= 0.5 * s.table_width and s.y_opponent_end <= p[1] <= s.y_robot_end
-
-    def _bounce(self, v: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return surface_impact(v, w, _Z_W, self.impacts.table, self.impacts.law, self.ball)
-
-    def rollout(self, state: BallState, y_plane: float, horizon: float) -> tuple[
-            str, BallState | None, BallState | None]:
-        """Flies `state` until its centre crosses y = y_plane: (event, crossing state, last table
-        bounce (the state just before it) or None); event is "plane", "net", "floor" or "horizon".
-        """
-        t, p, v, w = state.t, state.p.astype(float), state.v.astype(float), state.w.astype(float)
-        t_end = t + horizon
-        bounce = None
-        # A ball at or just under the contact height, moving down over the table: bounce now.
-        if p[2] <= self.z_table and p[2] > self.z_table - 0.02 and v[2] < 0 and self._over_table(p):
-            bounce = BallState(t, p.copy(), v.copy(), w.copy())
-            v, w = self._bounce(v, w)
-        while t < t_end:
-            h = min(self.max_step, t_end - t)
-            p1, v1 = rk4_step(p, v, w, h, self.ball)
-            events = []
-            s = _first_root(p, v, p1, v1, h, 2, self.z_table, falling=True)
-            if s is not None:
-                ps = hermite(p, v, p1, v1, h, s)
-                if self._over_table(ps):
-                    events.append((s, "table"))
-            s = _first_root(p, v, p1, v1, h, 1, self.scene.y_net, falling=False)
-            if s is not None:
-                ps = hermite(p, v, p1, v1, h, s)
-                if ps[2] < self.z_net and abs(ps[0]) <= self.x_net and ps[2] > self.z_floor:
-                    events.append((s, "net"))
-            s = _first_root(p, v, p1, v1, h, 2, self.z_floor, falling=True)
-            if s is not None:
-                events.append((s, "floor"))
-            s = _first_root(p, v, p1, v1, h, 1, y_plane, falling=False)
-            if s is not None:
-                events.append((s, "plane"))
-            if not events:
-                t, p, v = t + h, p1, v1
-                continue
-            s, kind = min(events)
-            th = s * h
-            ph, vh = rk4_step(p, v, w, th, self.ball) if th > 0 else (p, v)
-            if kind == "plane":
-                return "plane", BallState(t + th, ph, vh, w.copy()), bounce
-            if kind != "table":
-                return kind, None, bounce
-            bounce = BallState(t + th, ph.copy(), vh.copy(), w.copy())
-            v_after, w = self._bounce(vh, w)
-            t, p, v = t + th, ph, v_after
-        return "horizon", None, bounce
+def prediction_model(model: BallModel, max_step: float = 0.05) -> BallModel:
+    """The predictor's model: the scenario's ball model without spin (the thesis's model neglects
+    it), at a coarse RK4 step, with the surfaces as planes (events.Geometry.PLANES: the table's top
+    face, the net's plane, the floor; a state a little inside the table, moving down over it, bounces
+    at once). A BallModel.simulate rollout with the exact boxes cost about 1.5 ms at a 40 ms step,
+    most of it in bisections; with planes each event is the root of a step's cubic by a few Newton
+    iterations. The tests hold it to the reference model at 1 ms within 1 mm and 0.1 ms at 50 ms."""
+    return model.variant(max_step=max_step, geometry=Geometry.PLANES, magnus=False)
 
 
-_Z_W = np.array([0.0, 0.0, 1.0])
-
-
-def _first_root(p0, v0, p1, v1, h, axis, value, *, falling):
-    """Fraction s in (0, 1] where the step's Hermite cubic of coordinate `axis` reaches `value`,
-    moving down (falling) or up (not falling) through it; None if it does not within the step."""
-    a0 = float(p0[axis]) - value
-    a1 = float(p1[axis]) - value
-    if falling:
-        if not (a0 > 0.0 >= a1):
-            return None
-    elif not (a0 < 0.0 <= a1):
-        return None
-    # Hermite: f(s) = a0 + c1 s + c2 s^2 + c3 s^3.
-    d0, d1 = h * float(v0[axis]), h * float(v1[axis])
-    c1 = d0
-    c2 = -3.0 * a0 - 2.0 * d0 + 3.0 * a1 - d1
-    c3 = 2.0 * a0 + d0 - 2.0 * a1 + d1
-    lo, hi = 0.0, 1.0
-    s = a0 / (a0 - a1)                       # the chord's root
-    for _ in range(30):
-        f = a0 + s * (c1 + s * (c2 + s * c3))
-        if abs(f) < 1e-12:
-            break
-        if (f > 0.0) == (a0 > 0.0):
-            lo = s
-        else:
-            hi = s
-        df = c1 + s * (2.0 * c2 + 3.0 * s * c3)
-        s_new = s - f / df if df != 0.0 else 0.5 * (lo + hi)
-        if not (lo < s_new < hi):
-            s_new = 0.5 * (lo + hi)
-        if abs(s_new - s) < 1e-13:
-            s = s_new
-            break
-        s = s_new
-    return s
-
-
-def prediction_model(ball: BallParams | None = None, impacts: ImpactConfig | None = None,
-                     scene: SceneConfig | None = None, max_step: float = 0.05) -> PredictionModel:
-    """The predictor's model: the world's constants without spin, a coarse RK4 step."""
-    return PredictionModel(ball, impacts, scene, max_step)
-
-
-def predict_hit(model: PredictionModel, state: BallState, plane: HittingPlaneConfig,
-                config: PredictorConfig | None = None) -> HitPrediction:
-    """Rolls `state` forward with `model` to the plane y = plane.y (module docstring). Pure."""
-    config = config or PredictorConfig()
+def predict_hit(model: BallModel, state: BallState, plane: HittingPlaneConfig,
+                config: PredictorConfig) -> HitPrediction:
+    """Rolls `state` forward with `model` (`prediction_model`) to the plane y = plane.y (module
+    docstring). Pure."""
     y = plane.y
     if state.p[1] > y:
         return _refused(PredictionStatus.ALREADY_PAST)
     if state.v[1] < config.min_approach_speed:
         return _refused(PredictionStatus.NOT_APPROACHING)
-    event, crossing, bounce = model.rollout(state, y, config.horizon)
-    if event != "plane":
+    res = model.simulate(state, state.t + config.horizon, planes=(PlaneCrossing("hit", 1, y),),
+                         stop_on=("hit", "net", "floor"))
+    if res.stopped_by != "hit":
         return _refused(PredictionStatus.NEVER_REACHES)
+    crossing = res.crossings[-1]
+    bounces = [i for i in res.impacts if i.surface == "table"]
     scene = model.scene
-    if bounce is not None and scene.on_robot_half(bounce.p):
-        p_b, t_b = bounce.p.copy(), bounce.t
+    if bounces and scene.on_robot_half(bounces[-1].p):
+        p_b, t_b = bounces[-1].p.copy(), bounces[-1].t
     else:
         p_b, t_b = _nan3(), math.nan
     return HitPrediction(PredictionStatus.OK, crossing.t, crossing.p.copy(), crossing.v.copy(),
@@ -247,15 +127,16 @@ _STATUS, _T_B, _B_ID = 11, 12, 13
 class HittingPlanePredictor(LeafSystem):
     """Predicted crossing of the virtual hitting plane (see the module docstring for ports)."""
 
-    def __init__(self, config: PredictorConfig | dict | None = None, *,
-                 plane: HittingPlaneConfig | None = None, ball: BallParams | None = None,
-                 impacts: ImpactConfig | None = None, scene: SceneConfig | None = None,
-                 offset: float = 0.0):
+    def __init__(self, config: PredictorConfig | dict, *, model: BallModel,
+                 plane: HittingPlaneConfig, offset: float = 0.0):
         super().__init__()
         self.config = config = config if isinstance(config, PredictorConfig) else from_dict(
             PredictorConfig, config)
-        self.plane = plane or HittingPlaneConfig()
-        self.model = prediction_model(ball, impacts, scene, config.max_step)
+        if not isinstance(plane, HittingPlaneConfig):
+            raise ConfigError(f"HittingPlanePredictor.plane must be a HittingPlaneConfig, got "
+                              f"{plane!r}")
+        self.plane = plane
+        self.model = prediction_model(model, config.max_step)
         x0 = np.full(14, np.nan)
         x0[_VALID] = 0.0
         x0[_STATUS] = float(PredictionStatus.NO_TRACK)

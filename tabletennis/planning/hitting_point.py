@@ -8,10 +8,11 @@ n_rd (Eq. 2.2) and racket velocity (Eq. 2.3). Pure numpy / scipy.
    centre one radius above the target on the table) at t_tab: 5 equations in (o, t_net, t_tab), solved
    by scipy's MINPACK hybrid Powell method (Newton with a dogleg trust region: the globally convergent
    modification of Dennis and Schnabel the thesis names).
-2. `refine_by_shooting`: Newton / Broyden on o with the full reference ball model (BallModel: drag by
-   RK4, no approximation), residual = (landing x, landing y, height at the net's plane) - wanted, until
-   within `HitConfig.tolerance`; then one validating flight with the table and net as surfaces checks that
-   the ball clears the net and that its first impact is the table at the target.
+2. `refine_by_shooting`: Broyden's method on o (the project's one shooting solver, ball/shooting.py)
+   with the full reference ball model (BallModel: drag by RK4, no approximation), residual = (landing
+   x, landing y, height at the net's plane) - wanted, until within `HitConfig.tolerance`; then one
+   validating flight with the table and net as surfaces checks that the ball clears the net and that
+   its first impact is the table at the target.
 3. n_rd = (o - i) / |o - i| and the racket speed along n_rd from Eq. 2.3 (`racket_speed_for_rebound`
    with e_R of ImpactConfig.racket): v_WRacket = speed n_rd. With the thesis's racket law (tangential
    factor 1) this racket velocity turns i into o exactly.
@@ -28,13 +29,10 @@ from scipy.optimize import root
 
 from tabletennis.ball.impact import racket_speed_for_rebound
 from tabletennis.ball.model import BallModel, BallState, PlaneCrossing
+from tabletennis.ball.shooting import JacobianUpdate, shoot
 from tabletennis.config import require_positive
-from tabletennis.errors import TableTennisError
+from tabletennis.errors import NoHitSolution, ShootingError
 from tabletennis.planning.strategy import Target
-
-
-class NoHitSolution(TableTennisError):
-    """No outgoing velocity returns the ball to the target over the net at the wanted height."""
 
 
 @dataclass(frozen=True)
@@ -58,7 +56,7 @@ class HitSolution:
     """The planned hit. Vectors in W, SI units."""
 
     p_WHit: np.ndarray         # x_hp
-    v_WIn: np.ndarray          # i
+    v_WHit: np.ndarray         # i, the ball's velocity at x_hp before the hit
     v_WOut: np.ndarray         # o, refined with the full ball model
     n_WRacket: np.ndarray      # n_rd (Eq. 2.2)
     racket_speed: float        # along n_rd (Eq. 2.3)
@@ -136,39 +134,21 @@ def refine_by_shooting(p_WHit, o0, target: Target, model: BallModel,
         return np.array([p_land[0], p_land[1], z_net]) - wanted
 
     o = np.asarray(o0, dtype=float).copy()
-    r = residual(o)
-    if r is None:
-        raise NoHitSolution(f"the ballistic guess o={o} does not reach the table")
-    J = np.zeros((3, 3))
-    for k in range(3):
-        do = np.zeros(3)
-        do[k] = config.fd_step
-        rk = residual(o + do)
-        if rk is None:
-            raise NoHitSolution(f"the flight from o={o} is degenerate")
-        J[:, k] = (rk - r) / config.fd_step
-    for it in range(1, config.max_iterations + 1):
-        if np.max(np.abs(r)) < config.tolerance:
-            return o, it - 1
-        try:
-            step = -np.linalg.solve(J, r)
-        except np.linalg.LinAlgError:
-            raise NoHitSolution("singular shooting Jacobian") from None
-        o_new = o + step
-        r_new = residual(o_new)
-        if r_new is None:
-            raise NoHitSolution(f"shooting left the table at o={o_new}")
-        J += np.outer(r_new - r - J @ step, step) / float(step @ step)   # Broyden update
-        o, r = o_new, r_new
-    if np.max(np.abs(r)) < config.tolerance:
-        return o, config.max_iterations
-    raise NoHitSolution(f"shooting did not converge: residual {r} m after "
-                        f"{config.max_iterations} iterations")
+    try:
+        res = shoot(residual, o, tolerance=config.tolerance, max_steps=config.max_iterations,
+                    update=JacobianUpdate.BROYDEN, fd_step=config.fd_step)
+    except ShootingError as e:
+        raise NoHitSolution(f"shooting from the ballistic guess o={o}: {e} (it never comes "
+                            "down to the table)") from None
+    if not res.converged:
+        raise NoHitSolution(f"shooting did not converge: residual {res.residual} m after "
+                            f"{config.max_iterations} iterations")
+    return res.x, res.steps
 
 
-def racket_for_rebound(v_WIn, v_WOut, e_R: float) -> tuple[np.ndarray, float]:
-    """(n_rd, speed): Eq. 2.2's normal and Eq. 2.3's racket speed along it."""
-    i = np.asarray(v_WIn, dtype=float)
+def racket_for_rebound(v_WHit, v_WOut, e_R: float) -> tuple[np.ndarray, float]:
+    """(n_rd, speed): Eq. 2.2's normal and Eq. 2.3's racket speed along it (v_WHit = i, v_WOut = o)."""
+    i = np.asarray(v_WHit, dtype=float)
     o = np.asarray(v_WOut, dtype=float)
     d = o - i
     norm = float(np.linalg.norm(d))
@@ -178,7 +158,7 @@ def racket_for_rebound(v_WIn, v_WOut, e_R: float) -> tuple[np.ndarray, float]:
     return n, racket_speed_for_rebound(i, o, n, e_R)
 
 
-def solve_hit(p_WHit, v_WIn, target: Target, model: BallModel,
+def solve_hit(p_WHit, v_WHit, target: Target, model: BallModel,
               config: HitConfig | None = None) -> HitSolution:
     """The whole virtual hitting point solve (module docstring). Raises NoHitSolution."""
     config = config or HitConfig()
@@ -201,9 +181,9 @@ def solve_hit(p_WHit, v_WIn, target: Target, model: BallModel,
     if not scene.on_opponent_half(hit.p):
         raise NoHitSolution(f"the return lands at {hit.p}, off the opponent's court")
     z_net_flown = float(res.crossings[0].p[2]) if res.crossings else float("nan")
-    n, speed = racket_for_rebound(v_WIn, o, model.impacts.racket.normal_restitution)
+    n, speed = racket_for_rebound(v_WHit, o, model.impacts.racket.normal_restitution)
     return HitSolution(
-        p_WHit=p0.copy(), v_WIn=np.asarray(v_WIn, dtype=float).copy(), v_WOut=o, n_WRacket=n,
+        p_WHit=p0.copy(), v_WHit=np.asarray(v_WHit, dtype=float).copy(), v_WOut=o, n_WRacket=n,
         racket_speed=speed, p_WLand=hit.p.copy(), z_net_flown=z_net_flown,
         landing_error=float(np.linalg.norm(hit.p[:2] - target.p_WTarget[:2])),
         net_error=abs(z_net_flown - target.z_net), iterations=iterations)

@@ -33,7 +33,7 @@ from pydrake.solvers import MathematicalProgram, SnoptSolver, Solve
 from tabletennis.config import require_nonnegative, require_positive
 from tabletennis.errors import ConfigError, TableTennisError
 from tabletennis.frames import SceneConfig
-from tabletennis.world.models import add_arm_only, arm_position_limits, arm_velocity_limits
+from tabletennis.world.models import ArmLimits, add_arm_only, arm_limits
 
 #: Points checked against the table: frame name -> offset in that frame [m].
 _CLEARANCE_FRAMES = ("wam_link_4", "wam_link_5", "wam_flange")
@@ -92,24 +92,26 @@ class IKResult:
 class HittingIK:
     """The IK program of the module docstring on its own arm-only plant."""
 
-    def __init__(self, config: IKConfig | None = None, scene: SceneConfig | None = None):
-        self.config = config or IKConfig()
-        self.scene = scene or SceneConfig()
+    def __init__(self, config: IKConfig, *, scene: SceneConfig):
+        if not isinstance(config, IKConfig) or not isinstance(scene, SceneConfig):
+            raise ConfigError(f"HittingIK needs an IKConfig and the scenario's SceneConfig, got "
+                              f"{config!r}, {scene!r}")
+        self.config = config
+        self.scene = scene
         plant = MultibodyPlant(time_step=0.0)
         arm = add_arm_only(plant, self.scene)
         plant.Finalize()
         self.plant, self.arm = plant, arm
         self.context = plant.CreateDefaultContext()   # for Jacobians and checks (not the IK's)
-        lo, hi = arm_position_limits(plant, arm.wam)
-        m = self.config.limit_margin
-        self.q_lo, self.q_hi = lo + m, hi - m
-        self.v_max = arm_velocity_limits(plant, arm.wam) * self.config.velocity_fraction
+        #: The limits the IK plans with: the model's, positions shrunk by limit_margin.
+        self.limits: ArmLimits = arm_limits(plant, arm.wam).shrunk(self.config.limit_margin)
+        self.q_lo, self.q_hi = self.limits.q_lo, self.limits.q_hi
+        self.v_max = self.limits.v_max * self.config.velocity_fraction
         self.W = np.diag(self.config.weights)
         # Joint-velocity weighting: W with each joint's speed measured in units of its limit, so
         # the slow joints (J1 2.39 rad/s against the wrist's 19.8) take a small share of the hit's
         # speed and keep room for the way there.
-        limits = arm_velocity_limits(plant, arm.wam)
-        self.W_v = np.diag(np.array(self.config.weights) / limits**2)
+        self.W_v = np.diag(np.array(self.config.weights) / self.limits.v_max**2)
         self._Winv = np.linalg.inv(self.W_v)
 
         self._ik = InverseKinematics(plant, with_joint_limits=False)

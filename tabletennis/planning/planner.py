@@ -6,28 +6,37 @@ the ball's surface touches the blade's face when its centre reaches x_hp, at t_h
 
 If the strategy's target cannot be played (no return, or the IK refuses: typically a joint speed
 limit), up to `target_attempts - 1` fresh draws of the strategy for the same ball are tried before the
-ball is refused: a player aims elsewhere rather than let a reachable ball go.
+ball is refused: a player aims elsewhere rather than let a reachable ball go. `HitPlanner.candidates`
+yields one plan (or refusal) per draw, so that a caller with checks of its own (the stage machine's
+hitting trajectory within the joint limits) takes the first it accepts (`first_acceptable`);
+`HitPlanner.plan` takes the first that plans at all.
 
-`HitPlanner.plan` returns a `PlannedHit`, or a `Refusal` saying why the ball is let go (the point is off
-the hitting plane, no return exists, IK infeasible, a joint would exceed its speed limit, a link would
-meet the table). The IK starts from the previous solution (a re-plan) and, if SNOPT fails from there,
-from the stroke's comfort posture and the other strokes' ones. The stage machine calls it when the hitting stage starts and at each re-plan; the
-planner latency benchmark times it.
+A plan is a `PlannedHit`, or a `Refusal` saying why the ball is let go (the point is off the hitting
+plane, no return exists, IK infeasible, a joint would exceed its speed limit, a link would meet the
+table). The IK starts from the previous solution (a re-plan) and, if SNOPT fails from there, from the
+stroke's comfort posture and the other strokes' ones. The stage machine calls it when the hitting stage
+starts and at each re-plan; the planner latency benchmark times it. `HitPlanner.limits` are the
+joint limits it plans with, for the trajectories its plans are reached by.
+
+Names: v_WHit is the ball's velocity at the hitting point before the hit (the predictor's output of
+that name; the thesis's i), v_WOut the planned velocity after it (the thesis's o).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
 
 from tabletennis.ball.model import BallModel
-from tabletennis.errors import ConfigError
-from tabletennis.frames import HittingPlaneConfig
-from tabletennis.planning.hitting_point import HitConfig, NoHitSolution, solve_hit
+from tabletennis.errors import ConfigError, NoHitSolution
+from tabletennis.planning.config import PlannerConfig
+from tabletennis.planning.hitting_point import solve_hit
 from tabletennis.planning.ik import HittingIK
 from tabletennis.planning.strategy import Target, UniformStrategy
 from tabletennis.planning.strokes import STROKES, StrokeKind, stroke_for
+from tabletennis.world.models import ArmLimits
 
 #: Layout of `PlannedHit.as_vector()` (the stage machine's `planned_hit` output port).
 PLANNED_HIT_LAYOUT = {
@@ -55,7 +64,7 @@ BLADE_THICKNESS = 0.010
 class PlannedHit:
     t_hit: float
     p_WHit: np.ndarray
-    v_WIn: np.ndarray
+    v_WHit: np.ndarray
     q_hit: np.ndarray
     qd_hit: np.ndarray
     v_WRacket: np.ndarray
@@ -96,54 +105,83 @@ class Refusal:
     reason: str
 
 
+def first_acceptable(candidates: Iterable["PlannedHit | Refusal"],
+                     check: Callable[["PlannedHit"], str] | None = None) -> "PlannedHit | Refusal":
+    """The first candidate that planned and passes `check` ('' accepts, else the reason not to), or a
+    Refusal joining the distinct reasons of all of them."""
+    reasons = []
+    for planned in candidates:
+        if isinstance(planned, PlannedHit):
+            why = check(planned) if check is not None else ""
+            if not why:
+                return planned
+            planned = Refusal(why)
+        reasons.append(planned.reason)
+    if not reasons:
+        raise ConfigError("first_acceptable: no candidates to choose from")
+    return Refusal(" / ".join(reasons) if len(set(reasons)) > 1 else reasons[0])
+
+
 class HitPlanner:
-    """Holds the solvers (built once); `plan` itself keeps no state between calls."""
+    """Holds the solvers (built once); planning itself keeps no state between calls.
 
-    def __init__(self, *, model: BallModel | None = None, ik: HittingIK | None = None,
-                 strategy: UniformStrategy | None = None, plane: HittingPlaneConfig | None = None,
-                 hit_config: HitConfig | None = None, contact_distance: float | None = None,
-                 target_attempts: int = 3):
-        self.model = model or BallModel()
-        self.ik = ik or HittingIK(scene=self.model.scene)
-        self.strategy = strategy or UniformStrategy(scene=self.model.scene)
-        self.plane = plane or HittingPlaneConfig()
-        self.hit_config = hit_config or HitConfig()
-        if target_attempts < 1:
-            raise ConfigError(f"HitPlanner.target_attempts must be at least 1, got {target_attempts}")
-        self.target_attempts = int(target_attempts)
+    Parameters
+    ----------
+    config : PlannerConfig
+    model : BallModel
+        The scenario's ball model (the world's): the returns are solved with the world's physics.
+    strategy : optional
+        Anything with `choose(index, attempt) -> Target`; the uniform strategy of config.strategy
+        when None.
+    """
+
+    def __init__(self, config: PlannerConfig, *, model: BallModel, strategy=None):
+        if not isinstance(config, PlannerConfig):
+            raise ConfigError(f"HitPlanner needs a PlannerConfig, got {config!r}")
+        if not isinstance(model, BallModel):
+            raise ConfigError(f"HitPlanner needs the scenario's BallModel, got {model!r}")
+        self.config = config
+        self.model = model
+        self.ik = HittingIK(config.ik, scene=model.scene)
+        self.strategy = (strategy if strategy is not None
+                         else UniformStrategy(config.strategy, scene=model.scene))
+        self.plane = config.plane
+        self.hit_config = config.hit
+        self.target_attempts = config.target_attempts
         # Ball radius + half the blade's thickness.
-        self.contact_distance = (self.model.ball.radius + 0.5 * BLADE_THICKNESS
-                                 if contact_distance is None else float(contact_distance))
+        self.contact_distance = self.model.ball.radius + 0.5 * BLADE_THICKNESS
 
-    def plan(self, t_hit: float, p_WHit, v_WIn, ball_index: int,
-             q_guess=None, accept=None) -> PlannedHit | Refusal:
-        """The hit for the ball's prediction, or why not.
+    @property
+    def limits(self) -> ArmLimits:
+        """The joint limits the planner plans with (positions shrunk by IKConfig.limit_margin)."""
+        return self.ik.limits
 
-        accept: optional callable PlannedHit -> str, '' to accept the plan, else the reason to try the
-        next target (the stage machine checks its hitting trajectory's joint speeds with it)."""
+    def candidates(self, t_hit: float, p_WHit, v_WHit, ball_index: int,
+                   q_guess=None) -> Iterator[PlannedHit | Refusal]:
+        """One plan or refusal per strategy draw for the ball's prediction (at most
+        target_attempts; a single refusal when the prediction itself cannot be played)."""
         p = np.asarray(p_WHit, dtype=float)
-        i = np.asarray(v_WIn, dtype=float)
-        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(i)) and np.isfinite(t_hit)):
-            return Refusal(f"non-finite prediction p={p}, v={i}, t_hit={t_hit}")
+        v = np.asarray(v_WHit, dtype=float)
+        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v)) and np.isfinite(t_hit)):
+            yield Refusal(f"non-finite prediction p={p}, v={v}, t_hit={t_hit}")
+            return
         if not self.plane.contains(p):
-            return Refusal(f"hitting point {np.round(p, 3)} is outside the hitting plane's "
-                           f"x {self.plane.x_range}, z {self.plane.z_range}")
-        reasons = []
+            yield Refusal(f"hitting point {np.round(p, 3)} is outside the hitting plane's "
+                          f"x {self.plane.x_range}, z {self.plane.z_range}")
+            return
         for attempt in range(self.target_attempts):
-            planned = self._plan_for(self.strategy.choose(ball_index, attempt), t_hit, p, i,
-                                     ball_index, q_guess)
-            if isinstance(planned, PlannedHit):
-                why = accept(planned) if accept is not None else ""
-                if not why:
-                    return planned
-                planned = Refusal(why)
-            reasons.append(planned.reason)
-        return Refusal(" / ".join(reasons) if len(set(reasons)) > 1 else reasons[0])
+            yield self._plan_for(self.strategy.choose(ball_index, attempt), t_hit, p, v,
+                                 ball_index, q_guess)
 
-    def _plan_for(self, target: Target, t_hit: float, p: np.ndarray, i: np.ndarray,
+    def plan(self, t_hit: float, p_WHit, v_WHit, ball_index: int,
+             q_guess=None) -> PlannedHit | Refusal:
+        """The first strategy draw that can be played, or why none can."""
+        return first_acceptable(self.candidates(t_hit, p_WHit, v_WHit, ball_index, q_guess))
+
+    def _plan_for(self, target: Target, t_hit: float, p: np.ndarray, v: np.ndarray,
                   ball_index: int, q_guess) -> PlannedHit | Refusal:
         try:
-            sol = solve_hit(p, i, target, self.model, self.hit_config)
+            sol = solve_hit(p, v, target, self.model, self.hit_config)
         except NoHitSolution as e:
             return Refusal(f"no return: {e}")
         stroke = stroke_for(p)
@@ -155,6 +193,6 @@ class HitPlanner:
                                v_WRacket=sol.v_WRacket)
         if not r.success:
             return Refusal(f"IK refused: {r.reason}")
-        return PlannedHit(float(t_hit), p.copy(), i.copy(), r.q.copy(), r.qd.copy(),
+        return PlannedHit(float(t_hit), p.copy(), v.copy(), r.q.copy(), r.qd.copy(),
                           sol.v_WRacket.copy(), sol.n_WRacket.copy(), sol.v_WOut.copy(), target,
                           stroke.kind, int(ball_index))

@@ -43,12 +43,12 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from tabletennis.config import require_positive
 from tabletennis.errors import ConfigError
-from tabletennis.planning.planner import PLANNED_HIT_SIZE, HitPlanner, PlannedHit, Refusal
+from tabletennis.planning.config import StageMachineConfig
+from tabletennis.planning.planner import (PLANNED_HIT_SIZE, PlannedHit, Refusal,
+                                          first_acceptable)
 from tabletennis.planning.quintic import Segment, evaluate, min_peak_final_acceleration
-from tabletennis.planning.strokes import STROKES, stroke_for
-from tabletennis.control.postures import READY
+from tabletennis.planning.strokes import READY, STROKES, stroke_for
 
 _EPS = 1e-9   # s: comparisons of times tolerate rounding (1.5 - 1.15 > 0.35 in floats)
 
@@ -58,55 +58,6 @@ class Stage(enum.IntEnum):
     PREPARATION = 1
     HITTING = 2
     FINISHING = 3
-
-
-@dataclass(frozen=True)
-class StageMachineConfig:
-    """Timing of the stages [s] (thesis 2.3.5) and re-planning thresholds.
-
-    period: update period, the world's 2 ms plant step.
-    preparation_duration: the backswing's time before the hitting stage (the brief's t_as).
-    hitting_duration_min / _max: the hitting stage lasts t_hp clamped to these (250 / 350 ms, thesis).
-    finishing_duration, return_duration: finish posture after the hit, back to rest after that.
-    replan_cutoff: no re-planning closer than this to the predicted impact (100 ms, thesis 2.3.1).
-    replan_position / replan_time / replan_velocity: a prediction that moved by more than these
-        (m, s, m/s) counts as changed.
-    adapt_lateral: turn the stroke's backswing and finish about the base joint J1 by as much as the
-        predicted hit's J1 differs from the comfort posture's (the thesis's preparation stage: "the
-        amplitude of the lateral displacements ... depends on the ball's flight direction", section
-        2.2.4). The WAM's J1 turns at most 2.39 rad/s, too slow to cover a fixed backswing's offset
-        from a hit at the edge of the stroke's region in the 0.25-0.35 s hitting stage.
-    """
-
-    period: float = 0.002
-    preparation_duration: float = 0.35
-    hitting_duration_min: float = 0.25
-    hitting_duration_max: float = 0.35
-    finishing_duration: float = 0.35
-    return_duration: float = 0.6
-    replan_cutoff: float = 0.1
-    replan_position: float = 0.002
-    replan_time: float = 0.002
-    replan_velocity: float = 0.02
-    adapt_lateral: bool = True
-
-    def __post_init__(self) -> None:
-        require_positive("StageMachineConfig", period=self.period,
-                         preparation_duration=self.preparation_duration,
-                         hitting_duration_min=self.hitting_duration_min,
-                         hitting_duration_max=self.hitting_duration_max,
-                         finishing_duration=self.finishing_duration,
-                         return_duration=self.return_duration, replan_cutoff=self.replan_cutoff,
-                         replan_position=self.replan_position, replan_time=self.replan_time,
-                         replan_velocity=self.replan_velocity)
-        if self.hitting_duration_min > self.hitting_duration_max:
-            raise ConfigError(f"StageMachineConfig.hitting_duration_min "
-                              f"({self.hitting_duration_min}) exceeds hitting_duration_max "
-                              f"({self.hitting_duration_max})")
-
-    def hitting_duration(self, t_hp: float) -> float:
-        """t_hp clamped to [hitting_duration_min, hitting_duration_max]."""
-        return float(min(max(t_hp, self.hitting_duration_min), self.hitting_duration_max))
 
 
 @dataclass(frozen=True)
@@ -134,17 +85,20 @@ class Plan:
 class StageMachine(LeafSystem):
     """The four-stage machine of the module docstring."""
 
-    def __init__(self, planner: HitPlanner | None = None,
-                 config: StageMachineConfig | None = None, rest=READY):
+    def __init__(self, planner, config: StageMachineConfig, rest=READY):
+        """planner: a HitPlanner (or anything with its `candidates`, `plan` and `limits`)."""
         super().__init__()
-        self.config = config or StageMachineConfig()
-        self.planner = planner or HitPlanner()
+        if not isinstance(config, StageMachineConfig):
+            raise ConfigError(f"StageMachine needs a StageMachineConfig, got {config!r}")
+        missing = [a for a in ("candidates", "plan", "limits") if not hasattr(planner, a)]
+        if missing:
+            raise ConfigError(f"StageMachine's planner {planner!r} lacks {missing}")
+        self.config = config
+        self.planner = planner
         self.rest = np.asarray(rest, dtype=float).copy()
-        # Joint speed limits the hitting trajectory must respect all along (the planner's IK only
-        # checks the hit itself); None (a planner without an IK, as in tests) skips the check.
-        ik = getattr(self.planner, "ik", None)
-        self.velocity_limits = (None if ik is None
-                                else ik.v_max / ik.config.velocity_fraction)
+        # The joint limits the planner plans with: the hitting trajectory must respect the speed
+        # limits all along (the planner's IK only checks the hit itself).
+        self.limits = planner.limits
         self.valid_input = self.DeclareVectorInputPort("valid", 1)
         self.t_hit_input = self.DeclareVectorInputPort("t_hit", 1)
         self.p_WHit_input = self.DeclareVectorInputPort("p_WHit", 3)
@@ -259,8 +213,9 @@ class StageMachine(LeafSystem):
                                                   ball_index=plan.ball_index + 1)
             # The hitting stage starts now.
             ball_index = plan.ball_index + (1 if stage is Stage.AWAITING else 0)
-            planned = self.planner.plan(t_hit, p_hit, v_hit, ball_index, accept=lambda h: (
-                self._too_fast(self._hitting_segment(t, t, q, qd, qdd, h))))
+            planned = first_acceptable(
+                self.planner.candidates(t_hit, p_hit, v_hit, ball_index),
+                lambda h: self._too_fast(self._hitting_segment(t, t, q, qd, qdd, h)))
             if isinstance(planned, Refusal):
                 return Stage.AWAITING, self._refuse(t, replace(plan, ball_index=ball_index), t_hit,
                                                     planned.reason, stage)
@@ -279,13 +234,14 @@ class StageMachine(LeafSystem):
                 seg = Segment.make(t0, t0 + c.finishing_duration, q1, qd1, qdd1, finish, 0.0, 0.0)
                 return Stage.FINISHING, replace(plan, segment=seg, t_stage_start=t0)
             if (prediction is not None and prediction[0] - t > c.replan_cutoff
-                    and self._changed(prediction, (hit.t_hit, hit.p_WHit, hit.v_WIn))
+                    and self._changed(prediction, (hit.t_hit, hit.p_WHit, hit.v_WHit))
                     and (plan.failed_replan is None
                          or self._changed(prediction, plan.failed_replan))):
                 t_hit, p_hit, v_hit = prediction
-                planned = self.planner.plan(
-                    t_hit, p_hit, v_hit, hit.ball_index, hit.q_hit, accept=lambda h: (
-                        self._too_fast(self._hitting_segment(t, plan.t_stage_start, q, qd, qdd, h))))
+                planned = first_acceptable(
+                    self.planner.candidates(t_hit, p_hit, v_hit, hit.ball_index, hit.q_hit),
+                    lambda h: self._too_fast(
+                        self._hitting_segment(t, plan.t_stage_start, q, qd, qdd, h)))
                 if isinstance(planned, Refusal):
                     # Keep the old plan; do not retry until the prediction moves again.
                     return stage, replace(plan, failed_replan=prediction,
@@ -307,24 +263,20 @@ class StageMachine(LeafSystem):
         return Segment.make(t, t_end, q, qd, qdd, hit.q_hit, hit.qd_hit, a_f)
 
     def _lateral(self, q, shift: float) -> np.ndarray:
-        """Posture q with the base joint J1 turned by `shift`, kept inside J1's limits (the planner's
-        IK limits when known)."""
+        """Posture q with the base joint J1 turned by `shift`, kept inside the planner's J1 limits."""
         q = np.array(q, dtype=float)
-        ik = getattr(self.planner, "ik", None)
-        lo, hi = (ik.q_lo[0], ik.q_hi[0]) if ik is not None else (-np.inf, np.inf)
-        q[0] = float(np.clip(q[0] + shift, lo, hi))
+        q[0] = float(np.clip(q[0] + shift, self.limits.q_lo[0], self.limits.q_hi[0]))
         return q
 
     def _too_fast(self, seg: Segment) -> str:
         """'' if the hitting quintic's joint speeds stay inside the limits all along, else why."""
-        if self.velocity_limits is None:
-            return ""
+        v_max = self.limits.v_max
         _, v, _ = evaluate(seg.alpha, np.linspace(0.0, seg.t1 - seg.t0, 41))
-        ratio = np.max(np.abs(v), axis=0) / self.velocity_limits
+        ratio = np.max(np.abs(v), axis=0) / v_max
         k = int(np.argmax(ratio))
         if ratio[k] > 1.0:
             return (f"the hitting trajectory needs joint {k + 1} at {ratio[k]:.1f}x its speed "
-                    f"limit {self.velocity_limits[k]:.2f} rad/s")
+                    f"limit {v_max[k]:.2f} rad/s")
         return ""
 
     def _changed(self, prediction, reference) -> bool:

@@ -5,7 +5,7 @@ according to a uniform distribution". `UniformStrategy` does exactly that; its d
 function of (seed, index), so a stage machine that keeps only the index of the ball it is playing in its
 Context state gets the same target for the same ball in every run, with no generator hidden in `self`.
 
-    strategy = UniformStrategy(StrategyConfig(seed=7))
+    strategy = UniformStrategy(StrategyConfig(seed=7), scene=SceneConfig())
     target = strategy.choose(3)          # Target(p_WTarget=(x, y, z_table), z_net=...)
 """
 
@@ -69,9 +69,12 @@ class StrategyConfig:
 class UniformStrategy:
     """Draws the target and the net height uniformly and independently from the config's sets."""
 
-    def __init__(self, config: StrategyConfig | None = None, scene: SceneConfig | None = None):
-        self.config = config or StrategyConfig()
-        self.scene = scene or SceneConfig()
+    def __init__(self, config: StrategyConfig, *, scene: SceneConfig):
+        if not isinstance(config, StrategyConfig) or not isinstance(scene, SceneConfig):
+            raise ConfigError(f"UniformStrategy needs a StrategyConfig and the scenario's "
+                              f"SceneConfig, got {config!r}, {scene!r}")
+        self.config = config
+        self.scene = scene
         self.config.check(self.scene)
 
     def choose(self, index: int, attempt: int = 0) -> Target:

@@ -24,8 +24,13 @@ check); and the wrist has 1-4 N m of torque, so it must not swing far either (a 
 it by 1.3 rad missed balls in the closed loop). Every
 posture keeps the elbow, wrist and blade above the table top or behind the end line
 (tests/planning/test_strokes.py checks these facts on the stored numbers). The rest posture of every
-stroke is `control.postures.READY` (racket before the robot, behind the end line), where the awaiting
-stage returns.
+stroke is `READY` (below), where the awaiting stage returns.
+
+READY, the waiting posture: the racket in front of the robot, behind the table's robot-side end line,
+about 0.35 m above the playing surface, blade facing the opponent. Found with InverseKinematics
+(racket centre at (0.18, -0.07, -0.53) m in W, normal towards -y, joint limits shrunk by 0.35 rad):
+with the table 0.30 m from the base (frames.py) the MPI lab's ready postures (models/README.md) put the
+racket into the table.
 """
 
 from __future__ import annotations
@@ -35,8 +40,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tabletennis.control.postures import READY
 from tabletennis.errors import ConfigError
+
+#: The waiting posture (module docstring), joint angles [rad] in Barrett's convention.
+READY = np.array([-0.45, -0.33, -0.48, 2.18, -3.24, -1.25, -0.49])
 
 
 class StrokeKind(enum.IntEnum):

@@ -23,7 +23,7 @@ import numpy as np
 from tabletennis.ball.flight import hermite, rk4_step
 from tabletennis.ball.impact import surface_impact
 from tabletennis.ball.model import SURFACES, BallModel, BallState, FlightResult, Impact
-from tabletennis.errors import TableTennisError
+from tabletennis.errors import RacketSpeedError, TableTennisError
 from tabletennis.world.aero import to_plant_velocity, true_velocity
 from tabletennis.world.racket import BladeGeometry, RacketMotion
 
@@ -32,10 +32,6 @@ _SWEEP_DEPTH = 6            # racket sweep resolved to 2^-6 of a step (31 us at 
 _PREDICT_BELOW = 4          # steps: below this gap bound, predict the next static impact instead
 _PREDICTION_HORIZON = 0.2   # s of flight predicted ahead
 _PREDICTION_STEP = 0.01     # s; RK4 at 10 ms places an impact to ~1e-8 s, plenty to skip by
-
-
-class RacketSpeedError(TableTennisError):
-    """The racket moved faster than EventConfig.max_racket_speed: the hit detection bound is void."""
 
 
 class EventEngine:
@@ -55,7 +51,7 @@ class EventEngine:
         self._hold_steps = cfg.event.drag_hold_steps
         self._drag_valid_until = -1                # step index at which the held drag expires
         self._safe_until = -1                      # step index up to which no impact can happen
-        self._predictor = BallModel(cfg.ball, cfg.impacts, cfg.scene, max_step=_PREDICTION_STEP)
+        self._predictor = self._model.variant(max_step=_PREDICTION_STEP)
         self._next_static: float | None = None     # predicted time before the next static impact
         self._static_possible = True               # for the next step, from _safe_steps
         self._racket_possible = True

@@ -289,6 +289,30 @@ def arm_effort_limits(plant: MultibodyPlant, wam: ModelInstanceIndex) -> np.ndar
     return np.array([by_joint[n] for n in arm_joint_names()])
 
 
+@dataclass(frozen=True)
+class ArmLimits:
+    """The WAM's joint limits, J1..J7, read from the model file (each shape (7,)).
+
+    q_lo, q_hi: position limits [rad]; v_max: symmetric speed limits [rad/s]; tau_max: effort
+    limits [N m].
+    """
+
+    q_lo: np.ndarray
+    q_hi: np.ndarray
+    v_max: np.ndarray
+    tau_max: np.ndarray
+
+    def shrunk(self, margin: float) -> "ArmLimits":
+        """The same limits with the position range shrunk by `margin` [rad] at both ends."""
+        return ArmLimits(self.q_lo + margin, self.q_hi - margin, self.v_max, self.tau_max)
+
+
+def arm_limits(plant: MultibodyPlant, wam: ModelInstanceIndex) -> ArmLimits:
+    """The WAM instance's limits from its joints and actuators."""
+    lo, hi = arm_position_limits(plant, wam)
+    return ArmLimits(lo, hi, arm_velocity_limits(plant, wam), arm_effort_limits(plant, wam))
+
+
 # The generated table ---------------------------------------------------------------------------
 
 def check_scene(scene: SceneConfig) -> None:

@@ -76,8 +76,9 @@ class World:
         inspector = self.scene_graph.model_inspector()
         blade_shape = inspector.GetShape(self._geometry["racket_blade"])
         self.blade = BladeGeometry(radius=blade_shape.radius(), thickness=blade_shape.length())
-        self.ball_model = BallModel(config.ball, config.impacts, config.scene,
-                                    max_step=max(h, 1e-3) if h else 2e-3)
+        # The world's one reference ball model; everything that flies the ball in a scenario with this
+        # world is handed this model (or a variant of it: the same constants).
+        self.ball_model = BallModel.from_world(config, max_step=max(h, 1e-3) if h else 2e-3)
 
         ball_instance = self.handles.ball_body.model_instance()
         self._ball_instance = ball_instance
@@ -131,6 +132,13 @@ class World:
     @property
     def ball_state_output(self):
         return self._ball_state_port
+
+    @property
+    def ball_readout_step(self) -> float:
+        """The sample-and-hold step [s] of `ball_state_output`: a discrete plant's readout between its
+        steps t_k < t < t_k + h already shows the state of t_k + h, so a reader off that grid stamps
+        what it reads at ceil(t / h) h (the camera does). 0 for a continuous plant."""
+        return 2.0 * self._half_step
 
     # Building -------------------------------------------------------------------------------------
     def _configure_contact(self) -> None:

@@ -12,8 +12,12 @@ from tabletennis.frames import SceneConfig
 SCENE = SceneConfig()
 
 
+def thesis_model(ball: BallParams = BallParams()) -> BallModel:
+    return BallModel(ball, ImpactConfig(), SCENE)
+
+
 def test_drop_impact_time_and_restitution_match_closed_form():
-    model = BallModel(BallParams(drag_coefficient=0.0))
+    model = thesis_model(BallParams(drag_coefficient=0.0))
     h = 0.3
     s = BallState.make(0.0, [0.0, -1.0, SCENE.table_top_z + 0.02 + h], [0.0, 0.0, 0.0])
     res = model.simulate(s, 2.0, max_impacts=2)
@@ -26,7 +30,7 @@ def test_drop_impact_time_and_restitution_match_closed_form():
 
 
 def test_plane_crossing_time_matches_closed_form_without_drag():
-    model = BallModel(BallParams(drag_coefficient=0.0))
+    model = thesis_model(BallParams(drag_coefficient=0.0))
     s = BallState.make(0.0, [0.0, -3.0, 0.0], [0.0, 5.0, 0.0])
     res = model.simulate(s, 1.0, surfaces=(), planes=(PlaneCrossing("hp", 1, -0.5),))
     assert res.crossings[0].t == pytest.approx(0.5, abs=1e-12)
@@ -34,7 +38,7 @@ def test_plane_crossing_time_matches_closed_form_without_drag():
 
 
 def test_ball_into_the_net_loses_nearly_all_its_speed():
-    model = BallModel()
+    model = thesis_model()
     s = BallState.make(0.0, [0.0, SCENE.y_net - 0.5, SCENE.table_top_z + 0.08], [0.0, 5.0, 0.3])
     res = model.simulate(s, 0.2, max_impacts=1)
     hit = res.impacts[0]
@@ -44,7 +48,7 @@ def test_ball_into_the_net_loses_nearly_all_its_speed():
 
 
 def test_ball_over_the_net_clears_it_and_a_low_ball_hits_its_top_edge():
-    model = BallModel()
+    model = thesis_model()
     high = BallState.make(0.0, [0.0, SCENE.y_net - 0.5, SCENE.net_top_z + 0.06], [0.0, 6.0, 0.3])
     assert all(i.surface != "net" for i in model.simulate(high, 0.15).impacts)
     # Centre 1 cm above the net's top: the ball touches the top edge, the normal tilts upwards.
@@ -54,7 +58,7 @@ def test_ball_over_the_net_clears_it_and_a_low_ball_hits_its_top_edge():
 
 
 def test_floor_and_table_edge():
-    model = BallModel()
+    model = thesis_model()
     # Falls beside the table onto the floor.
     s = BallState.make(0.0, [1.5, -1.0, SCENE.table_top_z + 0.2], [0.0, 0.0, 0.0])
     hit = model.simulate(s, 2.0, max_impacts=1).impacts[0]
@@ -71,4 +75,4 @@ def test_impact_config_names_surfaces():
     with pytest.raises(ValueError, match="paddle"):
         ImpactConfig().for_surface("paddle")
     with pytest.raises(ValueError, match="wall"):
-        BallModel().simulate(BallState.make(0, [0, 0, 0], [0, 0, 0]), 0.1, surfaces=("wall",))
+        thesis_model().simulate(BallState.make(0, [0, 0, 0], [0, 0, 0]), 0.1, surfaces=("wall",))

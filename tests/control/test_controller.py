@@ -7,7 +7,7 @@ import pytest
 
 from tabletennis.control.controller import (ControllerConfig, add_arm_controller,
                                             make_inverse_dynamics_controller, track_trajectory)
-from tabletennis.control.postures import READY
+from tabletennis.planning.strokes import READY
 from tabletennis.errors import ConfigError
 from tabletennis.world.config import WorldConfig
 from tabletennis.world.world import World

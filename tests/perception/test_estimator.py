@@ -6,14 +6,16 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from tabletennis.ball.model import BallModel, BallState
+from tabletennis.ball.model import BallState
 from tabletennis.errors import ConfigError
 from tabletennis.perception.config import EstimatorConfig, VisionConfig
 from tabletennis.perception.estimator import BallEstimator
 from tabletennis.perception.vision import frame_rng, measure
 
+from ..support import thesis_model
+
 T = 1.0 / 60.0
-MODEL = BallModel(max_step=1e-3)
+MODEL = thesis_model(max_step=1e-3)
 CAMERA = VisionConfig(dropout_probability=0.0, outlier_probability=0.0)
 SERVE = BallState.make(0.0, [0.1, -3.1, -0.6], [0.3, 5.5, 1.6])
 
@@ -22,7 +24,7 @@ class Driver:
     """The estimator alone in a Simulator; `frame` fixes one measurement and runs its update."""
 
     def __init__(self, config=None):
-        self.est = BallEstimator(config)
+        self.est = BallEstimator(config or EstimatorConfig(), model=MODEL)
         self.sim = Simulator(self.est)
         self.k = 0
 

@@ -8,13 +8,13 @@ prediction against the plant ball's actual crossing, interpolated between 2 ms s
 import numpy as np
 import pytest
 
-from tabletennis.ball.model import BallModel, PlaneCrossing
+from tabletennis.ball.model import PlaneCrossing
 from tabletennis.control.controller import add_arm_controller, hold_posture
-from tabletennis.control.postures import READY
+from tabletennis.planning.strokes import READY
 from tabletennis.frames import HittingPlaneConfig
 from tabletennis.perception.config import CAMERA_PERIOD, PerceptionConfig, VisionConfig
 from tabletennis.perception.pipeline import add_perception
-from tabletennis.world.calibration import true_plane_crossing
+from tabletennis.evaluation.calibration import true_plane_crossing
 from tabletennis.world.config import WorldConfig
 from tabletennis.world.launcher import Launcher, LauncherConfig
 from tabletennis.world.world import World
@@ -27,19 +27,19 @@ def session(vision: VisionConfig):
     config = WorldConfig()
     world = World(config)
     hold_posture(world.builder, add_arm_controller(world.builder, world), READY)
-    chain = add_perception(world.builder, world, PerceptionConfig(vision=vision))
+    chain = add_perception(world.builder, world, PerceptionConfig(vision=vision), plane=PLANE)
     world.finalize()
     world.set_arm_state(READY)
     # The chapter-3 target area: every serve crosses the hitting plane above the table's height.
     launcher = Launcher(LauncherConfig(seed=11, target_size=(1.1, 0.3), serve_interval=(1.6, 2.0)),
-                        scene=config.scene, ball=config.ball, impacts=config.impacts)
+                        model=world.ball_model)
     serves = launcher.serves(SERVES)
     for s in serves:
         world.schedule_launch(s.launch)
     root = world.simulator.get_context()
     est, pred = chain.estimator, chain.predictor
     ec, pc = est.GetMyContextFromRoot(root), pred.GetMyContextFromRoot(root)
-    reference = BallModel(config.ball, config.impacts, config.scene, max_step=1e-3)
+    reference = world.ball_model.variant(max_step=1e-3)
     rows = []
     for s in serves:
         row = {}
@@ -111,13 +111,13 @@ def test_camera_stamps_each_frame_with_the_instant_the_world_readout_shows():
     hold_posture(world.builder, add_arm_controller(world.builder, world), READY)
     camera = VisionConfig(noise_std=(0.0, 0.0, 0.0), dropout_probability=0.0,
                           outlier_probability=0.0)
-    chain = add_perception(world.builder, world, PerceptionConfig(vision=camera))
+    chain = add_perception(world.builder, world, PerceptionConfig(vision=camera), plane=PLANE)
     world.finalize()
     world.set_arm_state(READY)
-    serve = Launcher(LauncherConfig(seed=3, target_size=(1.1, 0.3)), scene=config.scene,
-                     ball=config.ball, impacts=config.impacts).serves(1)[0]
+    serve = Launcher(LauncherConfig(seed=3, target_size=(1.1, 0.3)),
+                     model=world.ball_model).serves(1)[0]
     world.schedule_launch(serve.launch)
-    reference = BallModel(config.ball, config.impacts, config.scene, max_step=5e-4)
+    reference = world.ball_model.variant(max_step=5e-4)
     vc = chain.vision.GetMyContextFromRoot(world.simulator.get_context())
     errors, stamps = [], []
     state = serve.launch

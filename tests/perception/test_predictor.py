@@ -6,16 +6,19 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from tabletennis.ball.model import BallModel, BallState, PlaneCrossing
+from tabletennis.ball.model import BallState, PlaneCrossing
 from tabletennis.frames import HittingPlaneConfig, SceneConfig
 from tabletennis.perception.config import PredictorConfig
 from tabletennis.perception.predictor import (HittingPlanePredictor, PredictionStatus, predict_hit,
                                               prediction_model)
 
+from ..support import thesis_model
+
 PLANE = HittingPlaneConfig()
 SCENE = SceneConfig()
-FINE = BallModel(max_step=1e-3)
-COARSE = prediction_model()
+FINE = thesis_model(max_step=1e-3)
+COARSE = prediction_model(thesis_model())
+CONFIG = PredictorConfig()
 SERVES = [BallState.make(0.0, [0.1, -3.1, -0.6], [0.3, 5.5, 1.6]),
           BallState.make(0.0, [0.0, -3.2, -0.65], [-0.5, 7.0, 1.2]),
           BallState.make(0.0, [-0.2, -2.0, -0.3], [0.2, 4.0, -1.0])]
@@ -23,7 +26,7 @@ SERVES = [BallState.make(0.0, [0.1, -3.1, -0.6], [0.3, 5.5, 1.6]),
 
 @pytest.mark.parametrize("state", SERVES)
 def test_coarse_rollout_matches_the_fine_reference_through_the_bounce(state):
-    pred = predict_hit(COARSE, state, PLANE)
+    pred = predict_hit(COARSE, state, PLANE, CONFIG)
     ref = FINE.simulate(state, 3.0, planes=(PlaneCrossing("hp", 1, PLANE.y),), stop_on=("hp",))
     assert pred.status is PredictionStatus.OK and ref.stopped_by == "hp"
     c = ref.crossings[0]
@@ -38,25 +41,25 @@ def test_coarse_rollout_matches_the_fine_reference_through_the_bounce(state):
 
 def test_statuses_of_balls_that_will_not_be_hit():
     past = BallState.make(0.0, [0.0, -0.1, -0.5], [0.0, 3.0, 0.0])
-    assert predict_hit(COARSE, past, PLANE).status is PredictionStatus.ALREADY_PAST
+    assert predict_hit(COARSE, past, PLANE, CONFIG).status is PredictionStatus.ALREADY_PAST
     away = BallState.make(0.0, [0.0, -1.0, -0.5], [0.0, -3.0, 1.0])
-    assert predict_hit(COARSE, away, PLANE).status is PredictionStatus.NOT_APPROACHING
+    assert predict_hit(COARSE, away, PLANE, CONFIG).status is PredictionStatus.NOT_APPROACHING
     into_net = BallState.make(0.0, [0.0, -2.8, -0.8], [0.0, 6.0, 0.0])
-    pred = predict_hit(COARSE, into_net, PLANE)
+    pred = predict_hit(COARSE, into_net, PLANE, CONFIG)
     assert pred.status is PredictionStatus.NEVER_REACHES and not pred.valid
     assert math.isnan(pred.t_hit) and np.all(np.isnan(pred.p_WHit))
 
 
 def test_the_plane_is_a_parameter():
-    near = predict_hit(COARSE, SERVES[0], HittingPlaneConfig(y=-0.25))
-    far = predict_hit(COARSE, SERVES[0], HittingPlaneConfig(y=-0.05))
+    near = predict_hit(COARSE, SERVES[0], HittingPlaneConfig(y=-0.25), CONFIG)
+    far = predict_hit(COARSE, SERVES[0], HittingPlaneConfig(y=-0.05), CONFIG)
     assert near.valid and far.valid and near.t_hit < far.t_hit
     assert near.p_WHit[1] == pytest.approx(-0.25) and far.p_WHit[1] == pytest.approx(-0.05)
 
 
 class Driver:
     def __init__(self):
-        self.sys = HittingPlanePredictor()
+        self.sys = HittingPlanePredictor(CONFIG, model=thesis_model(), plane=PLANE)
         self.sim = Simulator(self.sys)
         self.k = 0
 
@@ -77,7 +80,7 @@ def test_system_outputs_the_prediction_in_absolute_time_and_keeps_the_bounce():
     d = Driver()
     state = SERVES[0].__class__.make(0.3, SERVES[0].p, SERVES[0].v)   # the estimate is of t = 0.3
     out = d.run(np.concatenate([state.p, state.v]), 0.3)
-    pred = predict_hit(COARSE, state, PLANE)
+    pred = predict_hit(COARSE, state, PLANE, CONFIG)
     assert out["valid"][0] == 1.0 and out["status"][0] == PredictionStatus.OK
     assert out["t_hit"][0] == pytest.approx(pred.t_hit) and pred.t_hit > 0.3
     np.testing.assert_allclose(out["p_WHit"], pred.p_WHit)

@@ -7,8 +7,9 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from tabletennis.ball.model import BallModel, PlaneCrossing
 from tabletennis.control.controller import add_arm_controller
-from tabletennis.control.postures import READY
+from tabletennis.planning.strokes import READY
 from tabletennis.frames import HittingPlaneConfig
+from tabletennis.planning.config import PlannerConfig
 from tabletennis.planning.planner import BLADE_THICKNESS, HitPlanner
 from tabletennis.planning.stage_machine import StageMachine
 from tabletennis.world.config import WorldConfig
@@ -20,8 +21,9 @@ def _loop(config: WorldConfig, prediction):
     world = World(config)
     b = world.builder
     ctrl = add_arm_controller(b, world)
-    model = BallModel(config.ball, config.impacts, config.scene)
-    sm = b.AddSystem(StageMachine(HitPlanner(model=model)))
+    planner_config = PlannerConfig()
+    sm = b.AddSystem(StageMachine(HitPlanner(planner_config, model=world.ball_model),
+                                  planner_config.stages))
     for port, value in zip((sm.valid_input, sm.t_hit_input, sm.p_WHit_input, sm.v_WHit_input),
                            prediction):
         src = b.AddSystem(ConstantVectorSource(np.atleast_1d(np.asarray(value, dtype=float))))
@@ -36,10 +38,9 @@ def _loop(config: WorldConfig, prediction):
 
 def test_the_racket_returns_a_served_ball_to_the_target():
     config = WorldConfig()
-    launcher = Launcher(LauncherConfig(seed=0, target_size=(1.1, 0.3)), scene=config.scene,
-                        ball=config.ball, impacts=config.impacts)
+    model = BallModel.from_world(config)
+    launcher = Launcher(LauncherConfig(seed=0, target_size=(1.1, 0.3)), model=model)
     serve = launcher.serves(1)[0]
-    model = BallModel(config.ball, config.impacts, config.scene)
     plane = HittingPlaneConfig()
     res = model.simulate(serve.launch, serve.launch.t + 3.0,
                          planes=(PlaneCrossing("hit", 1, plane.y),), stop_on=("hit",))

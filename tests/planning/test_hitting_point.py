@@ -1,20 +1,23 @@
 import numpy as np
 import pytest
 
+from tabletennis.frames import SceneConfig
 from tabletennis.ball.impact import surface_impact
-from tabletennis.ball.model import BallModel, BallState, PlaneCrossing
+from tabletennis.ball.model import BallState, PlaneCrossing
 from tabletennis.ball.params import ImpactLaw
 from tabletennis.errors import TableTennisError
 from tabletennis.planning.hitting_point import (NoHitSolution, ballistic_outgoing_velocity,
                                                 racket_for_rebound, solve_hit)
 from tabletennis.planning.strategy import StrategyConfig, Target, UniformStrategy
 
-MODEL = BallModel()
+from ..support import thesis_model
+
+MODEL = thesis_model()
 
 
 def _cases(n, seed=11):
     rng = np.random.default_rng(seed)
-    strategy = UniformStrategy(StrategyConfig(seed=seed))
+    strategy = UniformStrategy(StrategyConfig(seed=seed), scene=SceneConfig())
     for k in range(n):
         p = np.array([rng.uniform(-0.8, 0.8), -0.15, rng.uniform(-0.8, -0.2)])
         i = np.array([rng.uniform(-0.5, 0.5), rng.uniform(3.5, 5.5), rng.uniform(-1.5, 0.5)])

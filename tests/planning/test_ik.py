@@ -2,13 +2,14 @@ import numpy as np
 import pytest
 
 from tabletennis.errors import ConfigError
+from tabletennis.frames import SceneConfig
 from tabletennis.planning.ik import HittingIK, IKConfig
 from tabletennis.planning.strokes import stroke_for
 
 
 @pytest.fixture(scope="module")
 def ik():
-    return HittingIK()
+    return HittingIK(IKConfig(), scene=SceneConfig())
 
 
 def _unit(v):

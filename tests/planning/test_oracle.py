@@ -1,14 +1,15 @@
 import numpy as np
 
-from tabletennis.ball.model import BallModel
 from tabletennis.frames import HittingPlaneConfig
 from tabletennis.world.launcher import Launcher, LauncherConfig
 from tabletennis.planning.oracle import OraclePredictor, predict_crossing
 
+from ..support import thesis_model
+
 
 def test_outputs_the_reference_crossing_inside_its_window_only():
-    model, plane = BallModel(), HittingPlaneConfig()
-    launch = Launcher(LauncherConfig(seed=2)).serves(1)[0].launch
+    model, plane = thesis_model(), HittingPlaneConfig()
+    launch = Launcher(LauncherConfig(seed=2), model=model).serves(1)[0].launch
     w = predict_crossing(launch, model, plane)
     assert w is not None
     assert abs(w.p_WHit[1] - plane.y) < 1e-9 and w.v_WHit[1] > 0

@@ -3,12 +3,15 @@ import pytest
 
 from tabletennis.planning.planner import (PLANNED_HIT_LAYOUT, PLANNED_HIT_SIZE, HitPlanner,
                                           PlannedHit, Refusal)
+from tabletennis.planning.config import PlannerConfig
 from tabletennis.planning.strokes import stroke_for
+
+from ..support import thesis_model
 
 
 @pytest.fixture(scope="module")
 def planner():
-    return HitPlanner()
+    return HitPlanner(PlannerConfig(), model=thesis_model())
 
 
 def test_plan_puts_the_blade_face_at_the_ball_with_the_racket_velocity(planner):
@@ -54,10 +57,10 @@ def test_a_target_the_arm_cannot_play_falls_back_to_another_draw():
                 return Target(np.array([0.0, -1.9, -0.9]), -0.745)   # too low over the net
             return Target(np.array([0.0, -2.5, -0.9]), -0.55)
 
-    planner = HitPlanner(strategy=Scripted())
+    planner = HitPlanner(PlannerConfig(), model=thesis_model(), strategy=Scripted())
     hit = planner.plan(2.0, np.array([-0.5, -0.15, -0.45]), np.array([-0.1, 4.0, -0.5]), 0)
     assert isinstance(hit, PlannedHit)
     assert hit.target.z_net == -0.55
-    single = HitPlanner(strategy=Scripted(), target_attempts=1)
+    single = HitPlanner(PlannerConfig(target_attempts=1), model=thesis_model(), strategy=Scripted())
     refused = single.plan(2.0, np.array([-0.5, -0.15, -0.45]), np.array([-0.1, 4.0, -0.5]), 0)
     assert isinstance(refused, Refusal) and "net" in refused.reason

@@ -1,30 +1,54 @@
 import numpy as np
 import pytest
 
-from tabletennis.control.postures import READY
+from pydrake.multibody.plant import MultibodyPlant
+
 from tabletennis.errors import ConfigError
+from tabletennis.frames import SceneConfig
+from tabletennis.planning.config import PlannerConfig, StageMachineConfig
+from tabletennis.planning.ik import IKConfig
 from tabletennis.planning.planner import PLANNED_HIT_LAYOUT, PlannedHit, Refusal
-from tabletennis.planning.stage_machine import Stage, StageMachine, StageMachineConfig
+from tabletennis.planning.stage_machine import Stage, StageMachine
 from tabletennis.planning.strategy import Target
-from tabletennis.planning.strokes import STROKES, StrokeKind, stroke_for
+from tabletennis.planning.strokes import READY, STROKES, StrokeKind, stroke_for
+from tabletennis.world.models import ArmLimits, add_arm_only, arm_limits
+
+from ..support import thesis_model
 
 P_HIT = np.array([0.0, -0.15, -0.5])
 V_IN = np.array([0.0, 4.5, -0.3])
 
 
+def _model_limits() -> ArmLimits:
+    plant = MultibodyPlant(0.0)
+    arm = add_arm_only(plant, SceneConfig())
+    plant.Finalize()
+    return arm_limits(plant, arm.wam).shrunk(IKConfig().limit_margin)
+
+
+LIMITS = _model_limits()
+
+
 class StubPlanner:
-    """Plans the stroke's comfort posture with a fixed joint velocity, or refuses; counts calls."""
+    """Plans the stroke's comfort posture with a fixed joint velocity, or refuses; counts calls.
+    Has the WAM's position limits but no speed limits: its hits are not meant to be reachable in
+    time (FarPlanner below tests the speed check)."""
+
+    limits = ArmLimits(LIMITS.q_lo, LIMITS.q_hi, np.full(7, np.inf), LIMITS.tau_max)
 
     def __init__(self, refuse=False):
         self.refuse = refuse
         self.calls = []
 
-    def plan(self, t_hit, p_WHit, v_WIn, ball_index, q_guess=None, accept=None):
+    def candidates(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None):
+        yield self.plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
+
+    def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None):
         self.calls.append((t_hit, np.array(p_WHit), ball_index))
         if self.refuse:
             return Refusal("stub refuses")
         stroke = stroke_for(p_WHit)
-        return PlannedHit(t_hit, np.array(p_WHit), np.array(v_WIn), stroke.comfort + 0.01 * p_WHit[0],
+        return PlannedHit(t_hit, np.array(p_WHit), np.array(v_WHit), stroke.comfort + 0.01 * p_WHit[0],
                           np.full(7, 0.5), np.array([0, -2.0, 0.3]), np.array([0, -1.0, 0]),
                           np.array([0, -6.0, 1.0]), Target(np.array([0, -2.5, -0.9]), -0.55),
                           stroke.kind, ball_index)
@@ -207,7 +231,7 @@ def test_lost_prediction_during_preparation_returns_to_rest():
 
 
 def test_starts_from_the_measured_arm_state():
-    sm = StageMachine(StubPlanner())
+    sm = StageMachine(StubPlanner(), StageMachineConfig())
     ctx = sm.CreateDefaultContext()
     q0 = READY + 0.2
     sm.arm_state_input.FixValue(ctx, np.concatenate([q0, np.zeros(7)]))
@@ -231,13 +255,13 @@ def test_with_the_real_planner_the_stroke_meets_the_ball_at_the_planned_state():
     from tabletennis.planning.ik import HittingIK
     from tabletennis.planning.planner import HitPlanner
 
-    planner = HitPlanner()
+    planner = HitPlanner(PlannerConfig(), model=thesis_model())
     sm, ctx = _machine(planner=planner)
     _predict(sm, ctx, 1.5, p=np.array([0.1, -0.15, -0.45]), v=np.array([0.2, 4.8, -0.4]))
     _tick(sm, ctx, 0.8)
     assert _tick(sm, ctx, 1.15) is Stage.HITTING, sm.plan(ctx).last_reason
     hit = sm.plan(ctx).hit
-    ik = HittingIK()
+    ik = HittingIK(IKConfig(), scene=SceneConfig())
     ctx.SetTime(1.5)
     q, qd, _ = _desired(sm, ctx)
     p_WR, z_WR = ik.racket_pose(q)
@@ -248,21 +272,17 @@ def test_with_the_real_planner_the_stroke_meets_the_ball_at_the_planned_state():
 
 
 def test_refuses_a_hitting_trajectory_beyond_the_joint_speed_limits():
-    from types import SimpleNamespace
-
-    class FarPlanner(StubPlanner):
-        ik = SimpleNamespace(v_max=np.full(7, 1.8), config=SimpleNamespace(velocity_fraction=0.9))
-
-        def plan(self, t_hit, p_WHit, v_WIn, ball_index, q_guess=None, accept=None):
-            hit = super().plan(t_hit, p_WHit, v_WIn, ball_index, q_guess)
-            far = replace(hit, q_hit=hit.q_hit + np.array([2.0, 0, 0, 0, 0, 0, 0]))
-            why = accept(far) if accept is not None else ""
-            return Refusal(why) if why else far
-
     from dataclasses import replace
 
+    class FarPlanner(StubPlanner):
+        limits = replace(LIMITS, v_max=np.full(7, 2.0))
+
+        def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None):
+            hit = super().plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
+            return replace(hit, q_hit=hit.q_hit + np.array([2.0, 0, 0, 0, 0, 0, 0]))
+
     sm, ctx = _machine(FarPlanner(), adapt_lateral=False)
-    assert sm.velocity_limits == pytest.approx(np.full(7, 2.0))
+    assert sm.limits.v_max == pytest.approx(np.full(7, 2.0))
     _predict(sm, ctx, 1.5)
     _tick(sm, ctx, 0.8)
     assert _tick(sm, ctx, 1.15) is Stage.AWAITING          # 2 rad of J1 in 0.35 s: refused
@@ -271,8 +291,8 @@ def test_refuses_a_hitting_trajectory_beyond_the_joint_speed_limits():
 
 def test_backswing_and_finish_turn_about_j1_towards_the_predicted_hit():
     class Turned(StubPlanner):
-        def plan(self, t_hit, p_WHit, v_WIn, ball_index, q_guess=None, accept=None):
-            hit = super().plan(t_hit, p_WHit, v_WIn, ball_index, q_guess)
+        def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None):
+            hit = super().plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
             from dataclasses import replace
             return replace(hit, q_hit=hit.q_hit + np.array([0.3, 0, 0, 0, 0, 0, 0]))
 
@@ -295,11 +315,11 @@ def test_backswing_and_finish_turn_about_j1_towards_the_predicted_hit():
 
 def test_a_failed_replan_keeps_the_plan_and_is_not_retried_for_the_same_prediction():
     class Flaky(StubPlanner):
-        def plan(self, t_hit, p_WHit, v_WIn, ball_index, q_guess=None, accept=None):
+        def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None):
             if self.calls:                      # only the first plan succeeds
                 self.calls.append((t_hit, np.array(p_WHit), ball_index))
                 return Refusal("flaky")
-            return super().plan(t_hit, p_WHit, v_WIn, ball_index, q_guess)
+            return super().plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
 
     planner = Flaky()
     sm, ctx = _machine(planner, adapt_lateral=False)

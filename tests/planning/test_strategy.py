@@ -1,14 +1,15 @@
 import numpy as np
 import pytest
 
+from tabletennis.frames import SceneConfig
 from tabletennis.config import from_dict
 from tabletennis.errors import ConfigError
 from tabletennis.planning.strategy import StrategyConfig, UniformStrategy
 
 
 def test_same_seed_same_targets_and_draws_stay_in_the_sets():
-    a = UniformStrategy(StrategyConfig(seed=3))
-    b = UniformStrategy(StrategyConfig(seed=3))
+    a = UniformStrategy(StrategyConfig(seed=3), scene=SceneConfig())
+    b = UniformStrategy(StrategyConfig(seed=3), scene=SceneConfig())
     cfg = a.config
     for k in range(50):
         ta, tb = a.choose(k), b.choose(k)
@@ -20,7 +21,7 @@ def test_same_seed_same_targets_and_draws_stay_in_the_sets():
 
 
 def test_draws_are_uniform_and_independent():
-    s = UniformStrategy(StrategyConfig(seed=1))
+    s = UniformStrategy(StrategyConfig(seed=1), scene=SceneConfig())
     n = 3000
     draws = [s.choose(k) for k in range(n)]
     t_idx = np.array([s.config.targets_xy.index(tuple(d.p_WTarget[:2])) for d in draws])
@@ -34,15 +35,15 @@ def test_draws_are_uniform_and_independent():
 
 def test_bad_sets_are_rejected():
     with pytest.raises(ConfigError, match="opponent"):
-        UniformStrategy(StrategyConfig(targets_xy=((0.0, -1.0),)))
+        UniformStrategy(StrategyConfig(targets_xy=((0.0, -1.0),)), scene=SceneConfig())
     with pytest.raises(ConfigError, match="net"):
-        UniformStrategy(StrategyConfig(net_heights=(-0.8,)))
+        UniformStrategy(StrategyConfig(net_heights=(-0.8,)), scene=SceneConfig())
     with pytest.raises(ConfigError, match="targets_xy"):
         from_dict(StrategyConfig, {"targets_xy": []})
 
 
 def test_fallback_attempts_are_fresh_reproducible_draws():
-    s = UniformStrategy(StrategyConfig(seed=2))
+    s = UniformStrategy(StrategyConfig(seed=2), scene=SceneConfig())
     first = [s.choose(k).p_WTarget for k in range(40)]
     again = [s.choose(k, 0).p_WTarget for k in range(40)]
     alt = [s.choose(k, 1).p_WTarget for k in range(40)]

@@ -2,13 +2,14 @@ import numpy as np
 import pytest
 
 from tabletennis.errors import ConfigError
+from tabletennis.frames import SceneConfig
 from tabletennis.planning.ik import HittingIK, IKConfig
 from tabletennis.planning.strokes import STROKES, StrokeKind, stroke_for
 
 
 @pytest.fixture(scope="module")
 def ik():
-    return HittingIK(IKConfig(limit_margin=0.0))
+    return HittingIK(IKConfig(limit_margin=0.0), scene=SceneConfig())
 
 
 def test_postures_are_far_from_joint_limits_and_clear_of_the_table(ik):

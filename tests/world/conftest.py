@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tabletennis.world.calibration import free_arm_world, held_arm_world  # noqa: F401
+from tabletennis.evaluation.calibration import free_arm_world, held_arm_world  # noqa: F401
 
 # A ready posture with the racket about 0.3 m above the table, over the robot's half: in the path of
 # test balls fired at the racket, clear of the table's edge.

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from tabletennis.world.calibration import racket_restitution, table_bounce
+from tabletennis.evaluation.calibration import racket_restitution, table_bounce
 from tabletennis.world.config import ImpactMode, WorldConfig
 
 CFG = WorldConfig(mode=ImpactMode.COMPLIANT)

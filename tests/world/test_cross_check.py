@@ -5,8 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tabletennis.ball.model import BallModel, BallState, PlaneCrossing
+from tabletennis.ball.model import BallState, PlaneCrossing
 from tabletennis.world.config import ImpactMode, WorldConfig
+
+from ..support import thesis_model
 
 from .conftest import free_arm_world
 
@@ -30,7 +32,7 @@ def _run(mode, serve):
 @pytest.mark.parametrize("k", range(len(SERVES)))
 def test_bounce_points_and_times_agree_across_modes(k):
     serve = SERVES[k]
-    ref = BallModel().simulate(serve, serve.t + 0.9, max_impacts=1).impacts[0]
+    ref = thesis_model().simulate(serve, serve.t + 0.9, max_impacts=1).impacts[0]
     assert ref.surface == "table" and SCENE.on_robot_half(ref.p)
     for mode in (ImpactMode.EVENT, ImpactMode.COMPLIANT):
         bounce = _run(mode, serve)[0]
@@ -47,11 +49,11 @@ def test_bounce_points_and_times_agree_across_modes(k):
 def test_after_the_bounce_the_modes_agree_where_compliant_contact_holds_the_coefficients():
     serve = SERVES[0]
     plane = PlaneCrossing("end", 1, SCENE.y_robot_end)
-    ref = BallModel().simulate(serve, serve.t + 0.9, planes=(plane,), stop_on=("end",))
+    ref = thesis_model().simulate(serve, serve.t + 0.9, planes=(plane,), stop_on=("end",))
     compliant = _run(ImpactMode.COMPLIANT, serve)[0]
     # Fly the compliant post-bounce state with the reference model to the robot's end plane.
     after = BallState.make(compliant.t, compliant.p, compliant.v_after)
-    fwd = BallModel().simulate(after, after.t + 0.5, planes=(plane,), stop_on=("end",))
+    fwd = thesis_model().simulate(after, after.t + 0.5, planes=(plane,), stop_on=("end",))
     # The bounce restores 0.92 / 0.73 within the tolerances above, so the balls pass the robot's end
     # within a few centimetres of each other.
     assert np.linalg.norm(fwd.final.p - ref.final.p) < 0.05

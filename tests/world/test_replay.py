@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from tabletennis.ball.model import BallModel, BallState, PlaneCrossing
+from tabletennis.ball.model import BallState, PlaneCrossing
 from tabletennis.ball.params import BallParams
 from tabletennis.config import load_yaml
 from tabletennis.errors import DataFormatError, ServeError
@@ -22,6 +22,8 @@ from tabletennis.world.launcher import (Launcher, LauncherConfig, ServeMode, Spi
 from tabletennis.world.replay import (R_WT, MeasuredState, ReplayConfig, Rejected, ReplayedState,
                                       load_measured_states, measured_to_world, screen_state,
                                       screen_states)
+
+from ..support import thesis_model
 
 SCENE = SceneConfig()
 
@@ -148,7 +150,7 @@ def test_missing_and_non_json_files(tmp_path):
 
 @pytest.fixture(scope="module")
 def model():
-    return BallModel(scene=SCENE)
+    return thesis_model()
 
 
 def test_screening_reports_every_state_the_robot_cannot_see(tmp_path, model):
@@ -174,7 +176,7 @@ def test_accepted_states_bounce_on_both_halves_and_the_prediction_is_the_models(
     out = screen_state(rec, model)
     assert isinstance(out, ReplayedState)
     assert out.bounces >= 2 and SCENE.on_robot_half(out.p_WBounce)
-    res = BallModel().simulate(measured_to_world(rec, SCENE), 3.0,
+    res = thesis_model().simulate(measured_to_world(rec, SCENE), 3.0,
                                planes=(PlaneCrossing("end", 1, SCENE.y_robot_end),),
                                stop_on=("end",))
     tables = [i for i in res.impacts if i.surface == "table"]
@@ -201,7 +203,7 @@ def test_a_launcher_serve_written_in_their_frame_replays_to_the_same_landing(tmp
 def replay_launcher(path, **replay):
     cfg = LauncherConfig(mode=ServeMode.REPLAY, seed=4, serve_interval=(1.0, 3.0),
                          replay=ReplayConfig(path=str(path), **replay))
-    return Launcher(cfg)
+    return Launcher(cfg, model=thesis_model())
 
 
 def test_replay_serves_the_seeable_states_in_order_and_reports_the_rest(tmp_path):
@@ -218,7 +220,7 @@ def test_replay_serves_the_seeable_states_in_order_and_reports_the_rest(tmp_path
     assert a.launch.t == a.t_launch
     assert a.t_launch < a.t_bounce < a.t_cross
     # The prediction, shifted to the launch time, is an independent flight's.
-    res = BallModel().simulate(b.launch, b.t_launch + 3.0,
+    res = thesis_model().simulate(b.launch, b.t_launch + 3.0,
                                planes=(PlaneCrossing("end", 1, SCENE.y_robot_end),),
                                stop_on=("end",))
     np.testing.assert_allclose(res.crossings[0].p, b.p_WCross, atol=1e-12)
@@ -243,7 +245,7 @@ def test_replay_cycle_shuffle_and_magnus(tmp_path):
     s_spun, s_plain = spun.serves(2)[1], plain.serves(2)[1]
     assert s_spun.magnus and spun.model.ball.magnus and not s_plain.magnus
     assert np.linalg.norm(s_spun.p_WBounce - s_plain.p_WBounce) > 0.01  # its spin acts in flight
-    res = BallModel(BallParams(magnus=True)).simulate(
+    res = thesis_model(BallParams(magnus=True)).simulate(
         s_spun.launch, s_spun.t_launch + 3.0,
         planes=(PlaneCrossing("end", 1, SCENE.y_robot_end),), stop_on=("end",))
     np.testing.assert_allclose(res.crossings[0].p, s_spun.p_WCross, atol=1e-12)
@@ -267,5 +269,5 @@ def test_replay_mode_loads_from_yaml(tmp_path):
     cfg_file.write_text(f"mode: replay\nseed: 3\nreplay:\n  path: {path}\n  magnus: true\n")
     cfg = load_yaml(LauncherConfig, cfg_file)
     assert cfg.mode is ServeMode.REPLAY and cfg.replay.magnus and cfg.replay.path == str(path)
-    (serve,) = Launcher(cfg).serves(1)
+    (serve,) = Launcher(cfg, model=thesis_model()).serves(1)
     assert serve.record_id == 10 and serve.magnus

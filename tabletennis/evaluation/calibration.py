@@ -15,7 +15,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 from tabletennis.ball.flight import fly
 from tabletennis.ball.model import BallState, Impact
 from tabletennis.control.controller import add_arm_controller, hold_posture
-from tabletennis.control.postures import READY
+from tabletennis.planning.strokes import READY
 from tabletennis.errors import TableTennisError
 from tabletennis.world.config import WorldConfig
 from tabletennis.world.world import World

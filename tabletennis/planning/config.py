@@ -1,0 +1,90 @@
+"""The planner's configuration: one typed config for the biomimetic player's planning (thesis 2.3).
+
+    PlannerConfig
+      plane      HittingPlaneConfig   the virtual hitting plane (frames.py)
+      hit        HitConfig            the hitting-point solver (hitting_point.py)
+      ik         IKConfig             the comfort-posture IK (ik.py)
+      strategy   StrategyConfig       where returns are aimed (strategy.py)
+      stages     StageMachineConfig   the four stages' timing and re-planning (stage_machine.py)
+      target_attempts                 strategy draws tried for one ball before it is refused
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from tabletennis.config import require_positive
+from tabletennis.errors import ConfigError
+from tabletennis.frames import HittingPlaneConfig
+from tabletennis.planning.hitting_point import HitConfig
+from tabletennis.planning.ik import IKConfig
+from tabletennis.planning.strategy import StrategyConfig
+
+
+@dataclass(frozen=True)
+class StageMachineConfig:
+    """Timing of the stages [s] (thesis 2.3.5) and re-planning thresholds.
+
+    period: update period, the world's 2 ms plant step.
+    preparation_duration: the backswing's time before the hitting stage (the brief's t_as).
+    hitting_duration_min / _max: the hitting stage lasts t_hp clamped to these (250 / 350 ms, thesis).
+    finishing_duration, return_duration: finish posture after the hit, back to rest after that.
+    replan_cutoff: no re-planning closer than this to the predicted impact (100 ms, thesis 2.3.1).
+    replan_position / replan_time / replan_velocity: a prediction that moved by more than these
+        (m, s, m/s) counts as changed.
+    adapt_lateral: turn the stroke's backswing and finish about the base joint J1 by as much as the
+        predicted hit's J1 differs from the comfort posture's (the thesis's preparation stage: "the
+        amplitude of the lateral displacements ... depends on the ball's flight direction", section
+        2.2.4). The WAM's J1 turns at most 2.39 rad/s, too slow to cover a fixed backswing's offset
+        from a hit at the edge of the stroke's region in the 0.25-0.35 s hitting stage.
+    """
+
+    period: float = 0.002
+    preparation_duration: float = 0.35
+    hitting_duration_min: float = 0.25
+    hitting_duration_max: float = 0.35
+    finishing_duration: float = 0.35
+    return_duration: float = 0.6
+    replan_cutoff: float = 0.1
+    replan_position: float = 0.002
+    replan_time: float = 0.002
+    replan_velocity: float = 0.02
+    adapt_lateral: bool = True
+
+    def __post_init__(self) -> None:
+        require_positive("StageMachineConfig", period=self.period,
+                         preparation_duration=self.preparation_duration,
+                         hitting_duration_min=self.hitting_duration_min,
+                         hitting_duration_max=self.hitting_duration_max,
+                         finishing_duration=self.finishing_duration,
+                         return_duration=self.return_duration, replan_cutoff=self.replan_cutoff,
+                         replan_position=self.replan_position, replan_time=self.replan_time,
+                         replan_velocity=self.replan_velocity)
+        if self.hitting_duration_min > self.hitting_duration_max:
+            raise ConfigError(f"StageMachineConfig.hitting_duration_min "
+                              f"({self.hitting_duration_min}) exceeds hitting_duration_max "
+                              f"({self.hitting_duration_max})")
+
+    def hitting_duration(self, t_hp: float) -> float:
+        """t_hp clamped to [hitting_duration_min, hitting_duration_max]."""
+        return float(min(max(t_hp, self.hitting_duration_min), self.hitting_duration_max))
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Everything the biomimetic planner plans with (module docstring)."""
+
+    plane: HittingPlaneConfig = field(default_factory=HittingPlaneConfig)
+    hit: HitConfig = field(default_factory=HitConfig)
+    ik: IKConfig = field(default_factory=IKConfig)
+    strategy: StrategyConfig = field(default_factory=StrategyConfig)
+    stages: StageMachineConfig = field(default_factory=StageMachineConfig)
+    # If the strategy's target cannot be played, up to target_attempts - 1 fresh draws for the same
+    # ball are tried before it is refused (a player aims elsewhere rather than let a ball go).
+    target_attempts: int = 3
+
+    def __post_init__(self) -> None:
+        if (isinstance(self.target_attempts, bool) or not isinstance(self.target_attempts, int)
+                or self.target_attempts < 1):
+            raise ConfigError(f"PlannerConfig.target_attempts must be an integer >= 1, got "
+                              f"{self.target_attempts!r}")
