@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from tabletennis.ball.params import BallParams, ImpactConfig
 from tabletennis.config import require_nonnegative, require_positive
@@ -123,3 +126,31 @@ class WorldConfig:
     compliant: CompliantConfig = field(default_factory=CompliantConfig)
     # Where the ball waits (gravity-compensated, at rest) before a serve: beside the opponent's end.
     park_position: tuple[float, float, float] = (1.5, -3.5, 0.0)
+    # The fastest ball the world accepts [m/s]: table tennis's fastest measured smashes are about
+    # 30 m/s; a launch beyond this is a bad input, not a serve.
+    max_ball_speed: float = 50.0
+
+    def __post_init__(self) -> None:
+        p = self.park_position
+        if not all(isinstance(c, (int, float)) and math.isfinite(c) for c in p):
+            raise ConfigError(f"WorldConfig.park_position must be 3 finite numbers [m], got {p!r}")
+        require_positive("WorldConfig", max_ball_speed=self.max_ball_speed)
+        where = outside_scene(self.scene, self.ball.radius, np.asarray(p, dtype=float))
+        if where:
+            raise ConfigError(f"WorldConfig.park_position {p!r} m is {where}")
+
+
+def outside_scene(scene: SceneConfig, radius: float, p: np.ndarray) -> str:
+    """'' if a ball centred at p is clear of the floor, the table and the net, else where it is."""
+    if p[2] < scene.floor_z + radius:
+        return f"below the floor (z >= {scene.floor_z + radius:.4f} m needed)"
+    half = 0.5 * scene.table_width + radius
+    if (abs(p[0]) <= half and scene.y_opponent_end - radius <= p[1] <= scene.y_robot_end + radius
+            and scene.table_top_z - scene.table_thickness - radius <= p[2]
+            <= scene.table_top_z + radius):
+        return "inside the table top"
+    if (abs(p[0]) <= scene.net_half_length + radius
+            and abs(p[1] - scene.y_net) <= 0.5 * scene.net_thickness + radius
+            and scene.table_top_z <= p[2] <= scene.net_top_z + radius):
+        return "inside the net"
+    return ""

@@ -97,6 +97,13 @@ class MeasuredState:
     v_T: np.ndarray
     w_T: np.ndarray
 
+    def __post_init__(self) -> None:
+        for name in ("p_T", "v_T", "w_T"):
+            a = np.asarray(getattr(self, name), dtype=float)
+            if a.shape != (3,) or not np.all(np.isfinite(a)):
+                raise DataFormatError(f"measured state {self.id!r}: {name} must be 3 finite "
+                                      f"numbers, got {getattr(self, name)!r}")
+
 
 @dataclass(frozen=True)
 class ReplayedState:

@@ -39,9 +39,9 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 from tabletennis.ball.model import BallModel, BallState, Impact
 from tabletennis.errors import ConfigError, TableTennisError
 from tabletennis.world.aero import BallAero, HeldBallAero, add_ball_state_readout
-from tabletennis.world.config import ImpactMode, WorldConfig
+from tabletennis.world.config import ImpactMode, WorldConfig, outside_scene
 from tabletennis.world.events import EventEngine, read_ball_state, write_ball_state
-from tabletennis.world.models import add_scene, collision_geometry_ids
+from tabletennis.world.models import ArmLimits, add_scene, arm_limits, collision_geometry_ids
 from tabletennis.world.racket import BladeGeometry, blade_gap
 
 
@@ -76,6 +76,8 @@ class World:
         inspector = self.scene_graph.model_inspector()
         blade_shape = inspector.GetShape(self._geometry["racket_blade"])
         self.blade = BladeGeometry(radius=blade_shape.radius(), thickness=blade_shape.length())
+        #: The WAM's joint limits, from the model file.
+        self.arm_limits: ArmLimits = arm_limits(self.plant, self.handles.wam)
         # The world's one reference ball model; everything that flies the ball in a scenario with this
         # world is handed this model (or a variant of it: the same constants).
         self.ball_model = BallModel.from_world(config, max_step=max(h, 1e-3) if h else 2e-3)
@@ -190,13 +192,24 @@ class World:
         self.simulator.Initialize()
 
     def set_arm_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
+        """Puts the arm at joint positions q (7) [rad] with velocities v (7) [rad/s] (zero if None).
+
+        Raises ConfigError for a wrong shape, a non-finite value, or positions beyond the model's joint
+        limits (never snapped silently)."""
         self._require_finalized()
-        q = np.asarray(q, dtype=float)
-        if q.shape != (7,):
-            raise ConfigError(f"arm positions must have shape (7,), got {q.shape}")
+        q = np.array(q, dtype=float)
+        v = np.zeros(7) if v is None else np.array(v, dtype=float)
+        for name, x in (("positions", q), ("velocities", v)):
+            if x.shape != (7,) or not np.all(np.isfinite(x)):
+                raise ConfigError(f"arm {name} must be 7 finite numbers, got {x!r}")
+        lim = self.arm_limits
+        beyond = np.flatnonzero((q < lim.q_lo - 1e-9) | (q > lim.q_hi + 1e-9))
+        if beyond.size:
+            k = int(beyond[0])
+            raise ConfigError(f"arm position q[{k}] (J{k + 1}) = {q[k]:.4f} rad is beyond its limits "
+                              f"[{lim.q_lo[k]:.4f}, {lim.q_hi[k]:.4f}] rad")
         self.plant.SetPositions(self.plant_context, self.handles.wam, q)
-        self.plant.SetVelocities(self.plant_context, self.handles.wam,
-                                 np.zeros(7) if v is None else np.asarray(v, dtype=float))
+        self.plant.SetVelocities(self.plant_context, self.handles.wam, v)
 
     # Ball -----------------------------------------------------------------------------------------
     def park_ball(self) -> None:
@@ -212,11 +225,25 @@ class World:
             self._engine.invalidate()
 
     def schedule_launch(self, state: BallState) -> None:
-        """Launches the ball with `state` at time state.t (>= now)."""
-        if not all(np.all(np.isfinite(a)) for a in (state.p, state.v, state.w)):
-            raise ConfigError(f"launch state has non-finite values: {state}")
+        """Launches the ball with `state` at time state.t (>= now).
+
+        Raises ConfigError for a non-finite time or state, a launch in the past, a ball faster than
+        WorldConfig.max_ball_speed, or one that starts inside the table, the net or the floor."""
+        if not isinstance(state, BallState):
+            raise ConfigError(f"schedule_launch needs a BallState, got {state!r}")
+        if not (math.isfinite(state.t)
+                and all(a.shape == (3,) and np.all(np.isfinite(a))
+                        for a in (state.p, state.v, state.w))):
+            raise ConfigError(f"launch state has non-finite values or wrong shapes: {state}")
         if self.simulator is not None and state.t < self.time - 1e-9:
             raise ConfigError(f"launch time {state.t:.4f} s lies in the past (now {self.time:.4f} s)")
+        speed = float(np.linalg.norm(state.v))
+        if speed > self.config.max_ball_speed:
+            raise ConfigError(f"launch speed {speed:.2f} m/s exceeds WorldConfig.max_ball_speed "
+                              f"{self.config.max_ball_speed} m/s")
+        where = outside_scene(self.config.scene, self.config.ball.radius, state.p)
+        if where:
+            raise ConfigError(f"launch position {np.round(state.p, 4).tolist()} m is {where}")
         bisect.insort(self._pending, state, key=lambda s: s.t)
 
     def _launch(self, state: BallState) -> None:
