@@ -270,6 +270,12 @@ class PlaneSurfaces:
         return (abs(float(p[0])) <= self._half_width
                 and self._y_table[0] <= float(p[1]) <= self._y_table[1])
 
+    def inside_moving_down(self, p, v) -> bool:
+        """Whether a ball at p is at or at most PLANES_START_DEPTH under the table's contact height,
+        over the table and moving down: it is meeting the table now."""
+        return (float(v[2]) < 0.0 and self.z_table - PLANES_START_DEPTH < float(p[2]) <= self.z_table
+                and self.over_table(p))
+
     def tracker(self, p, surfaces: tuple[str, ...]) -> "_PlaneTracker":
         if not self.footprint and set(surfaces) - {"table"}:
             raise ConfigError(f"Geometry.OPEN_TABLE has only the table's plane; surfaces "
@@ -317,10 +323,7 @@ class _PlaneTracker:
 
     def contact_at_start(self, p, v) -> str | None:
         """'table' for a ball at or just under the table's contact height moving down over it."""
-        pl = self.planes
-        if ("table" in self.surfaces and float(v[2]) < 0.0
-                and pl.z_table - PLANES_START_DEPTH < float(p[2]) <= pl.z_table
-                and pl.over_table(p)):
+        if "table" in self.surfaces and self.planes.inside_moving_down(p, v):
             return "table"
         return None
 

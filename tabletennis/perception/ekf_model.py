@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tabletennis.ball.events import Direction, PlaneSurfaces, plane_root
+from tabletennis.ball.events import PLANES_START_DEPTH, Direction, PlaneSurfaces, plane_root
 from tabletennis.ball.flight import acceleration, symplectic_euler_step
 from tabletennis.ball.impact import table_bounce
 from tabletennis.ball.params import BallParams, ImpactLaw, SurfaceCoefficients
@@ -83,6 +83,7 @@ class FilterDynamics:
         self.z_contact = self._planes.z_table
         e_t, e_n = table.tangential_factor, table.normal_restitution
         self.E = np.diag([e_t, e_t, -e_n])
+        self._E_inv = np.diag([1.0 / e_t, 1.0 / e_t, -1.0 / e_n])
         self._I_E = np.eye(3) - self.E
 
     def drag_jacobian(self, v: np.ndarray) -> np.ndarray:
@@ -152,6 +153,13 @@ class FilterDynamics:
         C = self.ball.drag_C
         bounced, t_b, p_b = False, None, None
         p, v = x[:3].copy(), x[3:].copy()
+        if self._planes.inside_moving_down(p, v):
+            # An estimate a little inside the table, moving down over it: the ball is meeting the
+            # table now (events.PlaneSurfaces), not falling through it.
+            v = self.E @ v
+            bounced, t_b, p_b = True, 0.0, p.copy()
+            if with_jacobian:
+                F[3:] = self.E @ F[3:]
         for k in range(n):
             p1, v1 = symplectic_euler_step(p, v, h, self.ball)
             M = None
@@ -175,6 +183,42 @@ class FilterDynamics:
                 F[3:] = G
             p, v = p1, v1
         return Transition(np.concatenate([p, v]), F if with_jacobian else None, bounced, t_b, p_b)
+
+
+    def bounce_ambiguity(self, x: np.ndarray, P: np.ndarray) -> tuple[float, np.ndarray]:
+        """How likely the estimate (x, P) is on the wrong side of a table bounce, and the velocity it
+        would have on the other side: (p_other, v_other (3)).
+
+        Near a bounce the position says little about which side the ball is on (a camera's 3 mm is
+        1 ms at 3 m/s), yet the two sides' vertical velocities differ by (1 + e_Tz) |v_z|. With the
+        time to (or since) the contact at the table's height, tau = (z - z_c) / |v_z|, and its
+        standard deviation sigma = sqrt(P_zz) / |v_z| (to first order), the other side has
+        probability Phi(-tau / sigma): a ball moving down may already have bounced, a ball moving
+        up may not have yet (above 1/2 when the estimate lies inside the table). 0 away from the
+        table, with no vertical speed, or deeper inside the table than events.PLANES_START_DEPTH.
+        """
+        vz = float(x[5])
+        if abs(vz) < 1e-6 or not self._planes.over_table(x[:3]):
+            return 0.0, x[3:].copy()
+        depth = self.z_contact - float(x[2])
+        if depth > PLANES_START_DEPTH:
+            return 0.0, x[3:].copy()   # deep inside the table: no bounce explains it, a lost track
+        tau = -depth / abs(vz)
+        sigma = math.sqrt(max(float(P[2, 2]), 0.0)) / abs(vz)
+        if sigma <= 0.0:
+            p_other = 0.0 if tau >= 0.0 else 1.0
+        else:
+            p_other = 0.5 * math.erfc(tau / (sigma * math.sqrt(2.0)))
+        if p_other < 1e-9:
+            return 0.0, x[3:].copy()
+        v = x[3:]
+        v_other = self.E @ v if vz < 0.0 else self._E_inv @ v
+        return p_other, v_other
+
+    def bounce_map(self, vz: float) -> np.ndarray:
+        """The velocity map to the other side of a bounce for a ball with vertical speed vz: E for
+        one moving down (it bounces), E^-1 for one moving up (it had not bounced yet)."""
+        return self.E if vz < 0.0 else self._E_inv
 
 
 _I3 = np.eye(3)

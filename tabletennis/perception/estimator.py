@@ -79,6 +79,20 @@ def _h(x):
     return x[:3]
 
 
+def empty_state() -> np.ndarray:
+    """The state vector of a filter that has seen nothing yet."""
+    x0 = np.zeros(_SIZE)
+    x0[_P] = np.eye(6).ravel()
+    x0[_T_EST] = x0[_T_UPD] = x0[_T_FRAME] = -math.inf
+    return x0
+
+
+def estimate_of(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool, float, int]:
+    """(x_hat (6), P (6, 6), has_track, t_estimate, track_id) of a state vector."""
+    return (s[_X].copy(), s[_P].reshape(6, 6).copy(), bool(s[_HAS] > 0.5), float(s[_T_EST]),
+            int(s[_ID]))
+
+
 class BallFilter:
     """The filter's track logic (module docstring) on the state vector, with no Drake in it.
 
@@ -112,6 +126,7 @@ class BallFilter:
                     s[_REJ] += 1
                     if self._candidate(s, z, t_m) and s[_REJ] >= c.reinit_rejections:
                         return
+            self._cover_bounce_ambiguity(s)
             if t_m - s[_T_UPD] > c.max_coast + 1e-9:
                 s[_HAS] = 0.0
             return
@@ -135,6 +150,30 @@ class BallFilter:
         s[_X] = ekf.x
         s[_P] = (0.5 * (P + P.T)).ravel()
         s[_T_EST] = t
+
+    def _cover_bounce_ambiguity(self, s: np.ndarray) -> None:
+        """Near a table bounce, widens the velocity covariance to cover the other side of it.
+
+        The estimate takes the likelier side (FilterDynamics.bounce_ambiguity): an update that leaves a
+        falling ball inside the table bounces it now, one that leaves a rising ball below the table's
+        height un-bounces it (the velocity and its covariance mapped through the bounce law). The
+        covariance then adds p dv dv^T, dv the other side's velocity minus the estimate's, p that
+        side's probability, so that the error stays inside the covariance whichever side the ball
+        is on."""
+        x, P = s[_X].copy(), s[_P].reshape(6, 6).copy()
+        p_other, v_other = self.dynamics.bounce_ambiguity(x, P)
+        if p_other < 1e-6:
+            return
+        if p_other > 0.5:
+            J = np.eye(6)
+            J[3:, 3:] = self.dynamics.bounce_map(float(x[5]))
+            x[3:] = v_other
+            P = J @ P @ J.T
+            p_other, v_other = 1.0 - p_other, s[_X][3:].copy()
+        dv = v_other - x[3:]
+        P[3:, 3:] += p_other * np.outer(dv, dv)
+        s[_X] = x
+        s[_P] = (0.5 * (P + P.T)).ravel()
 
     def _correct(self, s: np.ndarray, z: np.ndarray) -> None:
         ekf = self._ekf
@@ -190,10 +229,7 @@ class BallEstimator(LeafSystem):
         self.filter = BallFilter(config, FilterDynamics(model.ball, model.impacts.table,
                                                         model.scene, config.max_step))
 
-        x0 = np.zeros(_SIZE)
-        x0[_P] = np.eye(6).ravel()
-        x0[_T_EST] = x0[_T_UPD] = x0[_T_FRAME] = -math.inf
-        self._state = self.DeclareDiscreteState(x0)
+        self._state = self.DeclareDiscreteState(empty_state())
         self._p_meas = self.DeclareVectorInputPort("p_WBall_measured", 3)
         self._t_meas = self.DeclareVectorInputPort("t_measured", 1)
         self._valid = self.DeclareVectorInputPort("measurement_valid", 1)
@@ -232,5 +268,4 @@ class BallEstimator(LeafSystem):
     # Helpers for tests and logs -----------------------------------------------------------------
     def estimate(self, context: Context) -> tuple[np.ndarray, np.ndarray, bool, float]:
         """(x_hat, P (6, 6), has_track, t_estimate) held in `context`."""
-        s = context.get_discrete_state(self._state).get_value()
-        return s[_X].copy(), s[_P].reshape(6, 6).copy(), bool(s[_HAS] > 0.5), float(s[_T_EST])
+        return estimate_of(context.get_discrete_state(self._state).get_value())[:4]

@@ -38,7 +38,7 @@ class EventEngine:
     """Advances the world's simulator in event mode. Owned by `World`; not used directly."""
 
     def __init__(self, world) -> None:
-        self._w = world
+        self._world = world
         cfg = world.config
         self._h = cfg.event.time_step
         self._model: BallModel = world.ball_model
@@ -67,26 +67,26 @@ class EventEngine:
 
         x: the ball's plant state now (13).
         """
-        if self._w.ball_held:
+        if self._world.ball_held:
             if self._drag_valid_until < 0:
-                self._w.refresh_aero(x, 1)          # the gravity-compensating hold force
+                self._world.refresh_aero(x, 1)          # the gravity-compensating hold force
                 self._drag_valid_until = 1 << 62
             return n
         if k >= self._drag_valid_until:
             steps = min(self._hold_steps, n)
-            self._w.refresh_aero(x, steps)
+            self._world.refresh_aero(x, steps)
             self._drag_valid_until = k + steps
         return min(n, self._drag_valid_until - k)
 
     # Stepping -------------------------------------------------------------------------------------
     def advance_to(self, t: float) -> None:
         h = self._h
-        sim = self._w.simulator
+        sim = self._world.simulator
         k = round(sim.get_context().get_time() / h)
         k_target = math.ceil(t / h - 1e-9)
         while k < k_target:
-            x = self._w.ball_plant_state()
-            if self._w.ball_held:
+            x = self._world.ball_plant_state()
+            if self._world.ball_held:
                 self._drag_steps(k, k_target - k, x)
                 sim.AdvanceTo(k_target * h)
                 k = k_target
@@ -115,7 +115,7 @@ class EventEngine:
         # The ball may speed up under gravity while we skip: allow 1 m/s more than its (staggered)
         # plant velocity, which is within h |a| / 2 of the true one, and never skip longer than
         # gravity needs to add that 1 m/s.
-        n_max = int(1.0 / (self._w.config.ball.gravity * h))
+        n_max = int(1.0 / (self._world.config.ball.gravity * h))
         ball_speed = math.sqrt(float(x[10:13] @ x[10:13])) + 1.0
         static_gap = min(self._model.gap_value(s, p) for s in SURFACES)
         n_static = int((static_gap - _CONTACT_MARGIN) / (ball_speed * h)) if static_gap > 0 else 0
@@ -123,12 +123,12 @@ class EventEngine:
             # Close to a surface but maybe moving along it (a low bounce, a lob over the net): the
             # reference model's prediction of the next impact, once per ball-state change.
             if self._next_static is None or self._next_static <= t:
-                state = self._w.ball_state_at_now()
+                state = self._world.ball_state_at_now()
                 res = self._predictor.simulate(state, t + _PREDICTION_HORIZON, max_impacts=1)
                 self._next_static = (res.impacts[0].t - h if res.impacts
                                      else t + _PREDICTION_HORIZON)
             n_static = max(n_static, int((self._next_static - t) / h))
-        d_WR = p - self._w.racket_pose_now().translation()
+        d_WR = p - self._world.racket_pose_now().translation()
         d = math.sqrt(float(d_WR @ d_WR))
         free = d - self._blade.radius - self._r - _CONTACT_MARGIN
         n_racket = self._racket_free_steps(t, free, ball_speed) if free > 0 else 0
@@ -144,16 +144,19 @@ class EventEngine:
         u(t) + a_max s a time s later (and never faster than max_racket_speed), so it cannot close
         more than (ball_speed + u) s + a_max s^2 / 2 in s seconds.
         """
-        V = self._w.racket_velocity_now()
+        V = self._world.racket_velocity_now()
         u = (float(np.linalg.norm(V.translational()))
              + float(np.linalg.norm(V.rotational())) * (self._blade.radius + self._r))
         if self._last_racket is not None and t > self._last_racket[0]:
             t_prev, u_prev = self._last_racket
             if u > min(self._vmax, u_prev + self._amax * (t - t_prev)) + 1e-9:
+                bound = ("EventConfig.max_racket_speed = {:g} m/s".format(self._vmax)
+                         if u > self._vmax else
+                         "EventConfig.max_racket_acceleration = {:g} m/s^2".format(self._amax))
                 raise RacketSpeedError(
                     f"the racket's reach speed rose from {u_prev:.2f} to {u:.2f} m/s in "
-                    f"{t - t_prev:.4f} s, beyond EventConfig.max_racket_acceleration = "
-                    f"{self._amax} m/s^2 (or max_racket_speed = {self._vmax} m/s); raise the bound")
+                    f"{t - t_prev:.4f} s (t = {t:.4f} s), beyond {bound}: the bound the hit "
+                    "detection assumes")
         self._last_racket = (t, u)
         h = self._h
         b = ball_speed + u
@@ -163,30 +166,32 @@ class EventEngine:
 
     def _checked_step(self, k: int) -> None:
         h = self._h
-        w = self._w
+        world = self._world
         t0, t1 = k * h, (k + 1) * h
-        s0 = w.ball_state_at_now()
+        s0 = world.ball_state_at_now()
         if not self._racket_possible:
-            w.simulator.AdvanceTo(t1)
+            world.simulator.AdvanceTo(t1)
             state, changed = self._resolve_step(s0, t1, None)
         else:
-            X0, V0 = w.racket_pose_now(), w.racket_velocity_now()
-            w.simulator.AdvanceTo(t1)
-            X1, V1 = w.racket_pose_now(), w.racket_velocity_now()
+            X0, V0 = world.racket_pose_now(), world.racket_velocity_now()
+            world.simulator.AdvanceTo(t1)
+            X1, V1 = world.racket_pose_now(), world.racket_velocity_now()
             for V in (V0, V1):
                 if np.linalg.norm(V.translational()) > self._vmax:
                     raise RacketSpeedError(
-                        f"racket speed {np.linalg.norm(V.translational()):.2f} m/s exceeds "
-                        f"EventConfig.max_racket_speed = {self._vmax} m/s; raise the bound")
+                        f"racket speed {np.linalg.norm(V.translational()):.2f} m/s at "
+                        f"t = {world.time:.4f} s exceeds EventConfig.max_racket_speed = "
+                        f"{self._vmax} m/s, the bound the hit detection assumes; a racket this "
+                        "fast is beyond what the arm can swing")
             motion = RacketMotion(t0, t1, X0.rotation().matrix(), X0.translation(),
                                   X1.rotation().matrix(), X1.translation(),
                                   V0.translational(), V0.rotational(),
                                   V1.translational(), V1.rotational())
             state, changed = self._resolve_step(s0, t1, motion)
         if changed:
-            w.write_ball_state(state)
+            world.write_ball_state(state)
             self.invalidate()
-            w.settle()
+            world.settle()
 
     def _resolve_step(self, s0: BallState, t1: float, motion: RacketMotion | None):
         """Flies the ball over [s0.t, t1] through every impact; returns (state at t1, any impact).
@@ -203,7 +208,7 @@ class EventEngine:
             if self._static_possible or changed:
                 res = self._model.simulate(state, t1, max_impacts=1)
             else:
-                p1, v1 = rk4_step(state.p, state.v, state.w, t1 - state.t, self._w.config.ball)
+                p1, v1 = rk4_step(state.p, state.v, state.w, t1 - state.t, self._world.config.ball)
                 res = FlightResult(BallState(t1, p1, v1, state.w), [], [])
             t_static = res.impacts[0].t if res.impacts else t1
             hit = self._racket_contact(state, t_static, motion) if racket_armed else None
@@ -213,7 +218,7 @@ class EventEngine:
                 racket_armed = False
                 continue
             if res.impacts:
-                self._w.record_impact(res.impacts[0])
+                self._world.record_impact(res.impacts[0])
                 state = BallState(res.final.t, res.final.p, res.final.v, res.final.w)
                 changed = True
                 continue
@@ -228,7 +233,7 @@ class EventEngine:
         if dt <= 0.0:
             return None
         p0, v0, wb = state.p, state.v, state.w
-        p1, v1 = rk4_step(p0, v0, wb, dt, self._w.config.ball)
+        p1, v1 = rk4_step(p0, v0, wb, dt, self._world.config.ball)
         g0, _ = motion.gap(ta, p0, self._blade, self._r)
         if g0 < 0.0:
             return None   # starts in contact: resolved already, separating
@@ -256,7 +261,7 @@ class EventEngine:
             else:
                 hi = mid
         t_hit = hi
-        ph, vh = rk4_step(p0, v0, wb, t_hit - ta, self._w.config.ball)
+        ph, vh = rk4_step(p0, v0, wb, t_hit - ta, self._world.config.ball)
         _, n = motion.gap(t_hit, ph, self._blade, self._r)
         p_contact = ph - self._r * n
         v_rel = vh - motion.velocity_at(t_hit, p_contact)
@@ -266,22 +271,22 @@ class EventEngine:
 
     def _apply_racket_hit(self, state: BallState, hit, motion: RacketMotion) -> BallState:
         t_hit, ph, vh, n = hit
-        w = self._w
-        cfg = w.config
+        world = self._world
+        cfg = world.config
         p_contact = ph - self._r * n
         v_surface = motion.velocity_at(t_hit, p_contact)
         mass_ratio = 0.0
         if self._impulse_on_arm:
-            J, Minv = w.racket_point_jacobian(p_contact)
+            J, Minv = world.racket_point_jacobian(p_contact)
             m_eff = 1.0 / float(n @ J @ Minv @ J.T @ n)
             mass_ratio = cfg.ball.mass / m_eff
         v_after, w_after = surface_impact(vh, state.w, n, cfg.impacts.racket, cfg.impacts.law,
                                           cfg.ball, v_surface=v_surface, mass_ratio=mass_ratio)
         if self._impulse_on_arm:
             P_ball = cfg.ball.mass * (v_after - vh)      # impulse on the ball; -P_ball on the racket
-            w.apply_arm_velocity_change(Minv @ J.T @ (-P_ball))
-        w.record_impact(Impact(t_hit, "racket", ph.copy(), n, vh.copy(), v_after, state.w.copy(),
-                               w_after, v_surface=v_surface))
+            world.apply_arm_velocity_change(Minv @ J.T @ (-P_ball))
+        world.record_impact(Impact(t_hit, "racket", ph.copy(), n, vh.copy(), v_after,
+                                   state.w.copy(), w_after, v_surface=v_surface))
         return BallState(t_hit, ph, v_after, w_after)
 
 

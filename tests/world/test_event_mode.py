@@ -168,7 +168,7 @@ def test_a_launch_in_the_past_is_refused():
 
 
 def test_a_racket_faster_than_the_configured_bounds_is_an_error_not_a_missed_hit():
-    from tabletennis.world.events import RacketSpeedError
+    from tabletennis.errors import RacketSpeedError
     v0 = np.array([2.0, -2.0, 3.0, 3.0, 6.0, 6.0, 8.0])      # a fast free swing
     for event in (EventConfig(max_racket_acceleration=1.0), EventConfig(max_racket_speed=0.5)):
         world = free_arm_world(WorldConfig(event=event), Q_READY, v0)
