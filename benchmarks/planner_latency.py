@@ -11,7 +11,7 @@ the default UniformStrategy. Per point:
   * ik: the comfort-posture IK of the region's stroke, first cold (from the comfort posture, then the
     other strokes' comfort postures if SNOPT fails, as the planner does), then
     warm-started from that solution for the hitting point moved by 1 cm (the stage machine's re-plan);
-    the warm solves are the timed figure (the issue's goal: median under 3 ms with SNOPT);
+    the warm solves are the timed figure (the design goal: median under 3 ms with SNOPT);
   * reachability: whether ANY posture puts the blade there with that normal inside the joint limits and
     clear of the table (the same IK without the comfort cost's influence, from 20 seeded random
     starts); ik_success_rate = successes of the planner's IK / reachable points;

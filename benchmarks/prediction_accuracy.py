@@ -16,9 +16,10 @@ a posture clear of the balls.
 Two impact laws in the world (WorldConfig.impacts.law): `thesis` (the world's default: the bounce
 leaves spin untouched, so only Magnus lift in flight separates the world from the filter's model)
 and `rigid_sphere` (spin couples into the bounce through friction, as on a real table, which is
-where the thesis's large topspin error comes from). The spin-free hit-point check of the issue is
-reported too: the prediction 300 ms before the ball reaches the hitting plane against the plant's
-crossing, in the spin-free world (no Magnus).
+where the thesis's large topspin error comes from). The spin-free hit-point check is reported
+too: the prediction 300 ms before the ball reaches the hitting plane against the plant's crossing,
+in the spin-free world (no Magnus); the design goal is a worst hit-point error under 2 cm and a
+worst t_hit error under 10 ms.
 
     python benchmarks/prediction_accuracy.py [--quick] [--serves N] [--spin-rate W] [--seed S]
 

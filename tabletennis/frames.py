@@ -7,12 +7,13 @@ World frame W (thesis section 3.3.1 and Fig. 2.3):
 
 The WAM hangs from the ceiling: its base frame B has z pointing down, x pointing towards the net
 (world -y) and y pointing to world -x (the robot's right as it faces the net); this is the MPI lab's
-mounting (wam.md section 5.3). So R_WB has columns x_B = (0, -1, 0), y_B = (-1, 0, 0), z_B = (0, 0, -1).
+mounting (docs/reference-data.md W5.3). So R_WB has columns x_B = (0, -1, 0), y_B = (-1, 0, 0),
+z_B = (0, 0, -1).
 
 The table's playing surface lies `table_top_below_base` under the base plate (0.90 m, the MPI lab's
-setup, wam.md 5.3), its robot-side end line `table_gap` in front of the base (0.30 m, the thesis's
-simulation, section 3.3.1), centred laterally (x = 0). Everything else about the table follows the ITTF
-laws (wam.md 5.1).
+setup, docs/reference-data.md W5.3), its robot-side end line `table_gap` in front of the base
+(0.30 m, the thesis's simulation, section 3.3.1), centred laterally (x = 0). Everything else about
+the table follows the ITTF laws (docs/reference-data.md W5.1).
 
 Poses use Drake's monogram notation: X_WB is the pose of frame B in W, p_WBall the ball's position in W.
 """
@@ -39,8 +40,9 @@ UP_W = np.array([0.0, 0.0, 1.0])
 class SceneConfig:
     """Table, net, floor and their placement relative to the robot base. Units: metres.
 
-    Defaults: ITTF laws for the table, net and ball (wam.md 5.1); the thesis's simulated table
-    distance (30 cm, section 3.3.1); the MPI lab's base height over the table (0.90 m, wam.md 5.3).
+    Defaults: ITTF laws for the table, net and ball (docs/reference-data.md W5.1); the thesis's
+    simulated table distance (30 cm, section 3.3.1); the MPI lab's base height over the table
+    (0.90 m, docs/reference-data.md W5.3).
     """
 
     table_length: float = 2.74          # ITTF 2.1.2, along y

@@ -79,13 +79,15 @@ class ImpactConfig:
 
     law: ImpactLaw = ImpactLaw.THESIS
     # Table: e_Tz = 0.92, e_Tx = e_Ty = 0.73 (thesis 2.4.1). The friction 0.1875 is the value that gave
-    # a 0.73 tangential ratio at a typical oblique bounce in Drake's compliant contact (drake-notes.md).
+    # a 0.73 tangential ratio at a typical oblique bounce in Drake's compliant contact
+    # (docs/reference-data.md D1).
     table: SurfaceCoefficients = field(
         default_factory=lambda: SurfaceCoefficients(0.92, 0.73, 0.1875))
     # Racket: e_R = 0.78 (thesis 2.4.1); the thesis keeps the tangential relative velocity (factor 1).
     racket: SurfaceCoefficients = field(
         default_factory=lambda: SurfaceCoefficients(0.78, 1.0, 0.1875))
-    # Net: a cloth that absorbs nearly everything; 0.05 as in the MPI lab code (wam.md 5.3).
+    # Net: a cloth that absorbs nearly everything; 0.05 as in the MPI lab code
+    # (docs/reference-data.md W5.3).
     net: SurfaceCoefficients = field(
         default_factory=lambda: SurfaceCoefficients(0.05, 0.5, 0.3))
     # Floor: our choice; the ball is out of play once it touches the floor.

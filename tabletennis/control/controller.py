@@ -35,7 +35,8 @@ from tabletennis.world.models import add_arm_only
 class ControllerConfig:
     """Gains of the inverse-dynamics controller (per joint; a_cmd = a_d + kp e + kd e_dot).
 
-    kp 400 / kd 40 (critically damped at 20 rad/s) tracked strokes in drake-notes.md's prototype.
+    kp 400 / kd 40 (critically damped at 20 rad/s) tracked strokes in a Drake prototype
+    (docs/reference-data.md D1).
     """
 
     kp: tuple[float, ...] = (400.0,) * 7

@@ -26,7 +26,10 @@ class StageMachineConfig:
     """Timing of the stages [s] (thesis 2.3.5) and re-planning thresholds.
 
     period: update period, the world's 2 ms plant step.
-    preparation_duration: the backswing's time before the hitting stage (the brief's t_as).
+    preparation_duration: the backswing's time before the hitting stage: t_as of thesis Algorithm 1
+        (section 2.3.5), which leaves the awaiting for the preparation stage once the time to hit
+        t_hp <= t_as + t_hs (section 2.3.5 names t_as with the stage durations t_as, t_ps, t_hs,
+        t_fs; Algorithm 1 uses it as this lead of the preparation stage).
     hitting_duration_min / _max: the hitting stage lasts t_hp clamped to these (250 / 350 ms, thesis).
     finishing_duration, return_duration: finish posture after the hit, back to rest after that.
     replan_cutoff: no re-planning closer than this to the predicted impact (100 ms, thesis 2.3.1).

@@ -37,9 +37,10 @@ from tabletennis.planning.strategy import Target
 
 @dataclass(frozen=True)
 class HitConfig:
-    """Solver settings. tolerance [m]: landing and net-height error allowed after shooting (the issue's
-    goal is 1 cm; we stop at 2 mm). max_iterations: shooting iterations. max_flight [s]: longest
-    return flight considered. fd_step [m/s]: finite-difference step of the shooting Jacobian."""
+    """Solver settings. tolerance [m]: landing and net-height error allowed after shooting (the
+    design goal is under 1 cm; we stop at 2 mm). max_iterations: shooting iterations. max_flight
+    [s]: longest return flight considered. fd_step [m/s]: finite-difference step of the shooting
+    Jacobian."""
 
     tolerance: float = 0.002
     max_iterations: int = 12

@@ -48,11 +48,12 @@ class IKConfig:
         for J1-J4 (models/), so the wrist is weighted 4x: the IK keeps it near the comfort posture
         and the hit's speed comes from the strong joints. (A first choice that weighted the wrist
         least, as a human would, had the wrist saturate and miss balls in the closed loop.)
-    position_tolerance: 1 mm (drake-notes.md's prototype). normal_tolerance: 0.002 rad. The comfort
-        cost pulls the solution to the edge of this cone, and the blade's tilt turns the return by
-        about twice the tilt: with drake-notes' 0.02 rad the closed loop's returns landed a median
-        8.6 cm from their targets, with 0.005 rad 1.9 cm, with 0.002 rad 0.9 cm (benchmarks/
-        planner_latency.py, 30 serves), at about 0.3 ms more per solve.
+    position_tolerance: 1 mm (the IK prototype, docs/reference-data.md D3).
+    normal_tolerance: 0.002 rad. The comfort cost pulls the solution to the edge of this cone, and
+        the blade's tilt turns the return by about twice the tilt: with the prototype's 0.02 rad
+        the closed loop's returns landed a median 8.6 cm from their targets, with 0.005 rad 1.9 cm,
+        with 0.002 rad 0.9 cm (benchmarks/planner_latency.py, 30 serves), at about 0.3 ms more per
+        solve.
     limit_margin: joint limits shrunk by this much (the controller tracks with some error).
     velocity_fraction: the hit's joint speeds must stay below this fraction of the WAM's limits.
     table_clearance: link points over the table must stay this far above its top.

@@ -6,7 +6,7 @@ to the hitting plane y = HittingPlaneConfig.y; from the serve's launch time unti
 after that crossing its outputs give the crossing exactly, with status 0 (ok), else valid 0 and
 status 1 (no track). The outputs are a function of the Context's time only: the system has no state.
 
-Output ports (the perception issue's contract):
+Output ports (the same as HittingPlanePredictor's, tabletennis/perception/predictor.py):
     valid (1), t_hit (1: absolute time [s] of the crossing), p_WHit (3), v_WHit (3),
     p_WBounce (3: the bounce on the robot's half before the crossing), status (1).
 """

@@ -39,11 +39,12 @@ class ContactMaterial:
 class CompliantConfig:
     """Compliant-mode settings: continuous plant integrated by an error-controlled Runge-Kutta 3.
 
-    Defaults from drake-notes.md: stiffness 5.4e4 N/m on every geometry (2.7e4 combined, ~0.7 mm
-    penetration for this ball); Hunt-Crossley dissipation chosen so that e = 0.92 for a 2.4 m/s drop on
-    the table and e = 0.78 at 3 m/s on the racket; friction 0.1875 for the 0.73 tangential ratio at a
-    35-degree bounce. Hunt-Crossley restitution falls with impact speed: the racket holds 0.78 +- 0.03
-    only from about 2.4 to 3.6 m/s (0.58 at 8 m/s), the table 0.92 +- 0.02 from about 1.8 to 2.9 m/s.
+    Defaults from the continuous-mode set of docs/reference-data.md D1: stiffness 5.4e4 N/m on
+    every geometry (2.7e4 combined, ~0.7 mm penetration for this ball); Hunt-Crossley dissipation
+    chosen so that e = 0.92 for a 2.4 m/s drop on the table and e = 0.78 at 3 m/s on the racket;
+    friction 0.1875 for the 0.73 tangential ratio at a 35-degree bounce. Hunt-Crossley restitution
+    falls with impact speed: the racket holds 0.78 +- 0.03 only from about 2.4 to 3.6 m/s (0.58 at
+    8 m/s), the table 0.92 +- 0.02 from about 1.8 to 2.9 m/s.
     Combination rules (Drake): k = k1 k2 / (k1 + k2), d = (k2 d1 + k1 d2) / (k1 + k2).
     """
 
@@ -75,9 +76,11 @@ class CompliantConfig:
 class EventConfig:
     """Event-mode settings.
 
-    time_step: the discrete plant's step (1-2 ms; drake-notes.md measured 25-47x real time at 2 ms).
+    time_step: the discrete plant's step (1-2 ms; the event-mode prototype ran 25-47x real time at
+        2 ms, docs/reference-data.md D2).
     racket_impulse_on_arm: also apply the ball's impulse to the arm (M^-1 J^T P), and share the
-        impulse with the racket's effective mass along its normal (about 0.25 kg, drake-notes.md).
+        impulse with the racket's effective mass along its normal (about 0.25 kg,
+        docs/reference-data.md D2).
     max_racket_acceleration: an upper bound [m/s^2] of how fast the speed of the blade's fastest
         point (centre speed + |w| (radius + ball radius)) grows; with the speed now it bounds the
         racket's reach over a skip more tightly than max_racket_speed alone. The thesis's arm reached

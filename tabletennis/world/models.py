@@ -60,13 +60,15 @@ NET_BODY = "net"
 FLOOR_BODY = "floor"
 
 #: Where the ball rests by default: at the MPI lab's ball gun, 0.2 m beyond the opponent's end line
-#: and 0.15 m above the playing surface (wam.md 5.3). Offsets from (y_opponent_end, table_top_z).
+#: and 0.15 m above the playing surface (docs/reference-data.md W5.3). Offsets from
+#: (y_opponent_end, table_top_z).
 BALL_GUN_OFFSET_Y = -0.20
 BALL_GUN_HEIGHT = 0.15
 
 # Default proximity properties of the generated table and net (models/README.md): the compliant
-# point-contact set measured in drake-notes.md for continuous mode; the net very dissipative
-# (MPI net restitution 0.05). The contact engineer reassigns these by GeometryId.
+# point-contact set measured for continuous mode (docs/reference-data.md D1); the net very
+# dissipative (MPI net restitution 0.05, docs/reference-data.md W5.3). The contact engineer
+# reassigns these by GeometryId.
 _TABLE_CONTACT = dict(stiffness=5.4e4, dissipation=0.1065, mu=0.1875)
 _NET_CONTACT = dict(stiffness=5.4e4, dissipation=2.0, mu=0.5)
 

@@ -7,7 +7,8 @@ centre, so face and rim hits are handled alike.
 
 Inside a plant step the racket pose is interpolated between the step's end poses: position linearly
 (error a h^2 / 8, 0.1 mm at 234 m/s^2 and 2 ms) and orientation along the geodesic; its velocity the same
-way. drake-notes.md measured the coarse-step arm 0.3-1.3 mm ahead of a fine reference at 1 ms.
+way. A prototype measured the coarse-step arm 0.3-1.3 mm ahead of a fine reference at 1 ms
+(docs/reference-data.md D2).
 """
 
 from __future__ import annotations

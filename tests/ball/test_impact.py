@@ -73,5 +73,5 @@ def test_separating_ball_is_untouched_and_heavy_racket_limit():
     v = np.array([0.0, 0.0, -3.0])
     light, _ = surface_impact(v, np.zeros(3), UP, c, ImpactLaw.THESIS, BALL, mass_ratio=0.0108)
     heavy, _ = surface_impact(v, np.zeros(3), UP, c, ImpactLaw.THESIS, BALL)
-    # A 0.25 kg effective racket takes 1 % of the velocity change (drake-notes.md).
+    # A 0.25 kg effective racket takes 1 % of the velocity change (docs/reference-data.md D2).
     assert (light[2] + 3.0) == pytest.approx((heavy[2] + 3.0) / 1.0108)

@@ -146,7 +146,7 @@ def test_racket_impulse_on_the_arm_conserves_momentum_along_the_normal():
     imp = [i for i in world.impacts if i.surface == "racket"][0]
     dv_n = (imp.v_after - imp.v_before) @ imp.n
     heavy = (1.0 + 0.78) * (-(imp.v_before - imp.v_surface) @ imp.n)
-    # A finite racket mass takes part of the velocity change: 1-2.5 % (drake-notes.md).
+    # A finite racket mass takes part of the velocity change: 1-2.5 % (docs/reference-data.md D2).
     assert 0.95 * heavy < dv_n < 0.995 * heavy
 
 

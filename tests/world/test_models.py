@@ -1,8 +1,9 @@
 """Physical facts of the authored models and of the scene the loader assembles.
 
 Kinematics are checked against an independent forward-kinematics computation written here from the
-standard DH table (wam.md 1.2); masses and limits against the documented figures (wam.md 2, 3);
-scene geometry against SceneConfig's derived numbers.
+standard DH table (docs/reference-data.md W1.2); masses and limits against the documented figures
+(docs/reference-data.md W2, W3); scene geometry against SceneConfig's derived numbers. The W
+numbers below are sections of docs/reference-data.md.
 """
 
 from __future__ import annotations
@@ -18,22 +19,23 @@ from tabletennis.errors import ConfigError, TableTennisError
 from tabletennis.frames import R_WB, SceneConfig
 from tabletennis.world import models
 
-# Documented figures (wam.md), J1..J7 -------------------------------------------------------------
-# Position: Barrett manual AH.00 Table 6 (2.1); velocity: derived no-load bound at 48 V (2.2);
-# effort: MPI SL CON.u.max (2.4); reflected rotor inertia (2.5).
+# Documented figures (docs/reference-data.md), J1..J7 ---------------------------------------------
+# Position: Barrett manual AH.00 Table 6 (W2.1); velocity: derived no-load bound at 48 V (W2.2);
+# effort: MPI SL CON.u.max (W2.4); reflected rotor inertia (W2.5).
 Q_LOWER = np.array([-2.6, -2.0, -2.8, -0.9, -4.76, -1.6, -3.0])
 Q_UPPER = np.array([2.6, 2.0, 2.8, 3.1, 1.24, 1.6, 3.0])
 V_MAX = np.array([2.39, 3.55, 5.96, 5.57, 19.8, 19.8, 38.1])
 TAU_MAX = np.array([75.0, 125.0, 39.0, 30.0, 3.0, 4.0, 1.0])
-AC02_MOVING_MASS = 19.455  # kg, links 1-7 (wam.md 3.1)
-RACKET_MASS = 0.17         # kg, about (wam.md 6 item 4)
+AC02_MOVING_MASS = 19.455  # kg, links 1-7, AC-02 (W3.1)
+RACKET_MASS = 0.17         # kg, about (W6 item 4)
 
-# Standard DH table, 7-DoF WAM (wam.md 1.2; d7 = 0.060, the manual's value): (a, alpha, d).
+# Standard DH table, 7-DoF WAM (W1.2, manual AH.00 Table 5; d7 = 0.060, the manual's value):
+# (a, alpha, d).
 DH = [(0.0, -np.pi / 2, 0.0), (0.0, np.pi / 2, 0.0), (0.045, -np.pi / 2, 0.55),
       (-0.045, np.pi / 2, 0.0), (0.0, -np.pi / 2, 0.30), (0.0, np.pi / 2, 0.0), (0.0, 0.0, 0.060)]
-BASE_TO_SHOULDER = 0.346   # m along J1 (wam.md 1.5)
+BASE_TO_SHOULDER = 0.346   # m along J1 (W1.5)
 
-MPI_POSTURES = {  # wam.md 4.2: q [rad] and the racket centre MPI's SL kinematics give [m]
+MPI_POSTURES = {  # W4.2: q [rad] and the racket centre MPI's SL kinematics give [m]
     "right": ([1.0, -0.2, -0.1, 1.8, -1.57, 0.1, 0.3], [-0.39, -0.36, -0.92]),
     "centre": ([0.0, 0.0, 0.0, 1.5, -1.75, 0.0, 0.0], [0.0, -0.64, -0.98]),
     "left": ([-1.0, 0.0, 0.0, 1.5, -1.57, 0.1, 0.3], [0.55, -0.32, -0.98]),
@@ -146,7 +148,7 @@ def test_seven_actuated_revolute_joints_with_documented_limits(arm_only):
 
 
 def test_reflected_rotor_inertia_matches_motor_data(arm_only):
-    """Diagonal of Jrotor j2mp^T j2mp from the motor table and libbarrett's j2mp (wam.md 2.5)."""
+    """Diagonal of Jrotor j2mp^T j2mp from the motor table and libbarrett's j2mp (W2.5)."""
     plant, arm, context = arm_only
     j2mp = np.zeros((7, 7))
     j2mp[0, 0] = -42.0
@@ -298,7 +300,7 @@ def _box_extent_in_world(plant, scene_graph, context, body, geometry_id):
 
 @pytest.mark.parametrize("scene", [
     SceneConfig(),
-    # MPI's lab table (wam.md 5.3): end line 1.15 m out, 2.76 m long, 0.144 m net, 0.056 m thick.
+    # MPI's lab table (W5.3): end line 1.15 m out, 2.76 m long, 0.144 m net, 0.056 m thick.
     SceneConfig(table_gap=1.15, table_length=2.76, net_height=0.144, table_thickness=0.056,
                 net_thickness=0.01),
     SceneConfig(table_top_below_base=0.95, table_height=0.74, table_width=1.4, net_overhang=0.0),
@@ -386,7 +388,7 @@ def test_collision_filters(full):
 
 def test_nothing_touches_when_stretched_or_at_the_ready_postures(full):
     """At q = 0 in the default scene, and at MPI's ready postures with MPI's table distance
-    (end line 1.15 m from J1, wam.md 5.3), no two geometries overlap. (With the default 0.30 m the
+    (end line 1.15 m from J1, W5.3), no two geometries overlap. (With the default 0.30 m the
     MPI postures put the racket into the table: they were made for the 1.15 m lab layout.)"""
     plant, scene_graph, handles, context = full
     plant.SetPositions(context, handles.wam, np.zeros(7))
