@@ -199,10 +199,13 @@ class _BoxTracker:
 
     def first_contact(self, p0, v0, p1, v1, h: float, w=None) -> tuple[float, str] | None:
         """Earliest (fraction, surface) in [0, 1] at which an approaching ball's gap reaches 0."""
+        if not self.surfaces:
+            return None
         boxes = self.boxes
         g1 = self._g1 = [boxes.gap_value(s, p1) for s in self.surfaces]
         best = None
-        travel = 1.01 * float(np.linalg.norm(p1 - p0)) + 1e-9   # arc >= chord
+        dx, dy, dz = float(p1[0] - p0[0]), float(p1[1] - p0[1]), float(p1[2] - p0[2])
+        travel = 1.01 * math.sqrt(dx * dx + dy * dy + dz * dz) + 1e-9   # arc >= chord
         for k, surf in enumerate(self.surfaces):
             a, b = self.g[k], g1[k]
             if a < 0.0:
@@ -236,7 +239,8 @@ class _BoxTracker:
 
     def advance(self) -> None:
         """The step had no contact: its end is the next step's start."""
-        self.g = self._g1
+        if self.surfaces:
+            self.g = self._g1
 
     def normal(self, surface: str, p, v) -> np.ndarray:
         return self.boxes.gap(surface, p)[1]
