@@ -89,7 +89,7 @@ def test_every_module_imports_on_its_own_in_a_fresh_interpreter():
     # All modules, each imported first in turn would need one interpreter per module (pydrake takes
     # about a second to load): import them in two opposite orders instead; with the acyclic graph
     # above, that covers the order dependence a cycle would cause.
-    names = sorted(_modules())
+    names = sorted(n for n in _modules() if not n.endswith("__main__"))   # that one runs the CLI
     for order in (names, names[::-1]):
         code = "import importlib\nfor n in %r:\n    importlib.import_module(n)\n" % order
         subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

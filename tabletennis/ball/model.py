@@ -61,6 +61,7 @@ class Impact:
     w_before: np.ndarray
     w_after: np.ndarray
     v_surface: np.ndarray | None = None   # velocity of the surface's contact point (racket)
+    p_WRacket: np.ndarray | None = None   # the racket frame's origin (blade centre), racket only
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ The camera's default offset (0.25 ms) keeps its frames off the world's 1 ms and 
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass, field
 
@@ -179,13 +180,23 @@ class PredictorConfig:
                             min_approach_speed=self.min_approach_speed)
 
 
+class PerceptionSource(enum.Enum):
+    """What the predictor rolls forward: the filter's estimate of the camera's noisy frames, or the
+    world's true ball state at the same frames (the thesis's "true ball state", section 2.4.1)."""
+
+    NOISY = "noisy"
+    TRUE = "true"
+
+
 @dataclass(frozen=True)
 class PerceptionConfig:
-    """The whole chain: camera, filter, predictor (their timing must nest inside one period)."""
+    """The whole chain: camera, filter, predictor (their timing must nest inside one period), or, with
+    source TRUE, the true state at the camera's frames and the predictor."""
 
     vision: VisionConfig = field(default_factory=VisionConfig)
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     predictor: PredictorConfig = field(default_factory=PredictorConfig)
+    source: PerceptionSource = PerceptionSource.NOISY
 
     def __post_init__(self) -> None:
         T = self.vision.period

@@ -5,7 +5,8 @@
     # ... the stage machine reads perception.predictor's valid / t_hit / p_WHit / v_WHit ...
     world.finalize()
 
-    world.ball_state_output -> VisionSystem -> BallEstimator -> HittingPlanePredictor
+    world.ball_state_output -> VisionSystem -> BallEstimator -> HittingPlanePredictor   (noisy)
+    world.ball_state_output -> TrueBallState -------------> HittingPlanePredictor      (true)
 
 Each block runs at the camera rate, the filter `estimator.delay` after the frame and the predictor
 `predictor.delay` after the filter (config.py). The filter and the predictor fly the world's ball
@@ -20,24 +21,40 @@ from dataclasses import dataclass
 from pydrake.systems.framework import DiagramBuilder
 
 from tabletennis.frames import HittingPlaneConfig
-from tabletennis.perception.config import PerceptionConfig
+from tabletennis.perception.config import PerceptionConfig, PerceptionSource
 from tabletennis.perception.estimator import BallEstimator
 from tabletennis.perception.predictor import HittingPlanePredictor
+from tabletennis.perception.true_state import TrueBallState
 from tabletennis.perception.vision import VisionSystem
 
 
 @dataclass
 class Perception:
-    """The three blocks `add_perception` added (their ports are the chain's interface)."""
+    """The blocks `add_perception` added (their ports are the chain's interface); vision and
+    estimator are None with the true state (true_state None with the camera)."""
 
-    vision: VisionSystem
-    estimator: BallEstimator
     predictor: HittingPlanePredictor
+    vision: VisionSystem | None = None
+    estimator: BallEstimator | None = None
+    true_state: TrueBallState | None = None
 
 
 def add_perception(builder: DiagramBuilder, world, config: PerceptionConfig, *,
                    plane: HittingPlaneConfig) -> Perception:
-    """Adds and connects the chain to `world` (a tabletennis.world.World, not yet finalized)."""
+    """Adds and connects the chain to `world` (a tabletennis.world.World, not yet finalized);
+    config.source chooses the camera and filter or the true state."""
+    if config.source is PerceptionSource.TRUE:
+        true_state = builder.AddSystem(TrueBallState(config.vision, config.estimator,
+                                                     source_step=world.ball_readout_step))
+        true_state.set_name("true_ball_state")
+        predictor = builder.AddSystem(HittingPlanePredictor(
+            config.predictor, model=world.ball_model, plane=plane,
+            offset=config.vision.offset + config.estimator.delay))
+        predictor.set_name("hitting_plane_predictor")
+        builder.Connect(world.ball_state_output, true_state.GetInputPort("ball_state"))
+        for name in ("x_hat", "has_track", "t_estimate", "track_id"):
+            builder.Connect(true_state.GetOutputPort(name), predictor.GetInputPort(name))
+        return Perception(predictor, true_state=true_state)
     vision = builder.AddSystem(VisionSystem(config.vision, source_step=world.ball_readout_step))
     vision.set_name("vision")
     t0 = config.vision.offset
@@ -53,4 +70,4 @@ def add_perception(builder: DiagramBuilder, world, config: PerceptionConfig, *,
         builder.Connect(vision.GetOutputPort(name), estimator.GetInputPort(name))
     for name in ("x_hat", "has_track", "t_estimate", "track_id"):
         builder.Connect(estimator.GetOutputPort(name), predictor.GetInputPort(name))
-    return Perception(vision, estimator, predictor)
+    return Perception(predictor, vision=vision, estimator=estimator)

@@ -123,6 +123,9 @@ class VisionSystem(LeafSystem):
         n = config.latency_frames + 1     # slot 0 is delivered; slots 1..L wait
         empty = np.tile([np.nan, np.nan, np.nan, np.nan, 0.0, float(MeasurementKind.NONE)], n)
         self._state = self.DeclareDiscreteState(empty)
+        # The noise seed is a parameter of the Context (default: config.seed), so that one built
+        # diagram can run many seeded episodes (set_seed).
+        self._seed = self.DeclareNumericParameter(BasicVector([float(config.seed)]))
         self._ball_state = self.DeclareVectorInputPort("ball_state", 9)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=config.period,
                                                 offset_sec=config.offset, update=self._update)
@@ -141,10 +144,22 @@ class VisionSystem(LeafSystem):
     def frame_index(self, t: float) -> int:
         return int(round((t - self.config.offset) / self.config.period))
 
+    def seed(self, context: Context) -> int:
+        """The noise seed in `context` (this system's own context)."""
+        return int(context.get_numeric_parameter(self._seed).GetAtIndex(0))
+
+    def set_seed(self, context: Context, seed: int) -> None:
+        """Sets the noise seed (a non-negative integer below 2^53) in this system's context."""
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not (
+                0 <= seed < 2 ** 53):
+            raise ConfigError(f"VisionSystem seed must be a non-negative integer below 2^53, got "
+                              f"{seed!r}")
+        context.get_mutable_numeric_parameter(self._seed).SetAtIndex(0, float(seed))
+
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         t = context.get_time()
         p_W = np.asarray(self._ball_state.Eval(context)[:3], dtype=float)
-        z, kind = measure(p_W, frame_rng(self.config.seed, self.frame_index(t)), self.config)
+        z, kind = measure(p_W, frame_rng(self.seed(context), self.frame_index(t)), self.config)
         valid = 1.0 if kind in (MeasurementKind.GOOD, MeasurementKind.OUTLIER) else 0.0
         frame = np.array([*z, capture_time(t, self.source_step), valid, float(kind)])
         queue = context.get_discrete_state(self._state).get_value()

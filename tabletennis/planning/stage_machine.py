@@ -29,9 +29,14 @@ Output ports:
     desired_state (14): [q_d, v_d], for add_arm_controller's desired_state input;
     desired_acceleration (7): a_d;
     stage (1): the Stage value (0 awaiting, 1 preparation, 2 hitting, 3 finishing);
-    planned_hit (34): the current plan, layout planner.PLANNED_HIT_LAYOUT (zeros when none).
+    planned_hit (34): the current plan, layout planner.PLANNED_HIT_LAYOUT (zeros when none);
+    refusals (abstract): the (time [s], reason) of each ball refused so far (the last 32), for
+        evaluation and logs.
 State (abstract, changed by a periodic unrestricted update every `period` and by forced updates):
     index 0: the Stage; index 1: the `Plan` (current segment, planned hit, ball counter, refusals).
+Parameter: first_ball_index (numeric): the strategy's draw index of the first ball is this + 1 (0 by
+    default; an evaluation sets it per episode so that each serve gets its own seeded targets in one
+    built diagram, `set_first_ball_index`).
 """
 
 from __future__ import annotations
@@ -121,6 +126,10 @@ class StageMachine(LeafSystem):
         self.planned_hit_output = self.DeclareVectorOutputPort(
             "planned_hit", PLANNED_HIT_SIZE, self._calc_planned_hit,
             prerequisites_of_calc={self.abstract_state_ticket(self._plan_index)})
+        self.refusals_output = self.DeclareAbstractOutputPort(
+            "refusals", lambda: AbstractValue.Make(()), self._calc_refusals,
+            prerequisites_of_calc={self.abstract_state_ticket(self._plan_index)})
+        self._first_ball_index = self.DeclareNumericParameter(BasicVector([0.0]))
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
         self.DeclarePeriodicUnrestrictedUpdateEvent(self.config.period, 0.0, self._update)
         self.DeclareForcedUnrestrictedUpdateEvent(self._update)
@@ -131,6 +140,15 @@ class StageMachine(LeafSystem):
 
     def plan(self, context) -> Plan:
         return context.get_abstract_state(self._plan_index).get_value()
+
+    def set_first_ball_index(self, context, index: int) -> None:
+        """Sets the first_ball_index parameter (module docstring) in this system's context; it takes
+        effect at the next initialization."""
+        if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not (
+                0 <= index < 2 ** 53):
+            raise ConfigError(f"StageMachine first_ball_index must be a non-negative integer "
+                              f"below 2^53, got {index!r}")
+        context.get_mutable_numeric_parameter(self._first_ball_index).SetAtIndex(0, float(index))
 
     def set_stage_and_plan(self, context, stage: Stage, plan: Plan) -> None:
         """For tests and scenarios: put the machine in a given state."""
@@ -149,6 +167,9 @@ class StageMachine(LeafSystem):
     def _calc_stage(self, context, output: BasicVector) -> None:
         output.SetFromVector([float(self.stage(context))])
 
+    def _calc_refusals(self, context, output) -> None:
+        output.set_value(self.plan(context).refused)
+
     def _calc_planned_hit(self, context, output: BasicVector) -> None:
         hit = self.plan(context).hit
         output.SetFromVector(hit.as_vector() if hit is not None else np.zeros(PLANNED_HIT_SIZE))
@@ -157,11 +178,12 @@ class StageMachine(LeafSystem):
     def _initialize(self, context, state) -> None:
         x = self.arm_state_input.Eval(context) if self.arm_state_input.HasValue(context) else None
         t = context.get_time()
+        first = int(context.get_numeric_parameter(self._first_ball_index).GetAtIndex(0))
         if x is None:
-            plan = Plan(Segment.hold(t, self.rest), t_stage_start=t)
+            plan = Plan(Segment.hold(t, self.rest), t_stage_start=t, ball_index=first)
         else:
             plan = Plan(Segment.make(t, t + self.config.return_duration, x[:7], x[7:], 0.0,
-                                     self.rest, 0.0, 0.0), t_stage_start=t)
+                                     self.rest, 0.0, 0.0), t_stage_start=t, ball_index=first)
         state.get_mutable_abstract_state(self._stage_index).set_value(Stage.AWAITING)
         state.get_mutable_abstract_state(self._plan_index).set_value(plan)
 

@@ -286,7 +286,8 @@ class EventEngine:
             P_ball = cfg.ball.mass * (v_after - vh)      # impulse on the ball; -P_ball on the racket
             world.apply_arm_velocity_change(Minv @ J.T @ (-P_ball))
         world.record_impact(Impact(t_hit, "racket", ph.copy(), n, vh.copy(), v_after,
-                                   state.w.copy(), w_after, v_surface=v_surface))
+                                   state.w.copy(), w_after, v_surface=v_surface,
+                                   p_WRacket=motion.pose(t_hit)[1].copy()))
         return BallState(t_hit, ph, v_after, w_after)
 
 

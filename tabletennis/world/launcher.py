@@ -228,9 +228,11 @@ class Launcher:
       * replay: the measured states in file order (or a seeded shuffle), screened with the model as
         they are reached; the unseeable ones are reported in `rejected`.
 
-    Randomness: two streams spawned from the seed, one for the launch times and one for the
-    targets (or the replay order), so redraws never shift the launch times. The same seed gives the
-    same serves, however they are requested (`serves(n)` returns a prefix of the same sequence).
+    Randomness: the launch times come from one stream of the seed (each serve's interval drawn in
+    turn), each random serve's target (and its redraws) from a stream of its own, Generator([seed,
+    1, k]), and the replay order from a seeded permutation. So redraws never shift the launch times,
+    and serve k is the same however it is asked for: `serve(k)` alone (an evaluation's worker) or
+    `serves(n)[k]` (a prefix of the same sequence).
 
     Serves are solved at t = 0 and shifted to their launch time (the flight is time-invariant);
     solutions are cached by request, so the fixed launcher solves once.
@@ -261,16 +263,16 @@ class Launcher:
                                    s.table_top_z + config.launcher_height])
         if not replaying:
             self._check_geometry()
-        times_seed, targets_seed = np.random.SeedSequence(config.seed).spawn(2)
+        times_seed, order_seed = np.random.SeedSequence(config.seed).spawn(2)
         self._times_rng = np.random.default_rng(times_seed)
-        self._targets_rng = np.random.default_rng(targets_seed)
-        self._serves: list[Serve] = []
+        self._order_rng = np.random.default_rng(order_seed)
+        self._serves: dict[int, Serve] = {}
         self._rejected: list[Rejected] = []
         self._times = [config.start_time]
         self._cache: dict[tuple[float, float, float], ServeSolution] = {}
         if replaying:
             self._states = load_measured_states(config.replay.path)
-            self._order = (self._targets_rng.permutation(len(self._states)) if config.replay.shuffle
+            self._order = (self._order_rng.permutation(len(self._states)) if config.replay.shuffle
                            else np.arange(len(self._states)))
             self._screened: dict[int, ReplayedState | Rejected] = {}
             self._cursor = 0   # next position in _order
@@ -294,9 +296,20 @@ class Launcher:
         """
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
             raise ConfigError(f"Launcher.serves(n): n must be a non-negative integer, got {n!r}")
-        while len(self._serves) < n:
-            self._serves.append(self._make_serve(len(self._serves)))
-        return self._serves[:n]
+        return [self.serve(k) for k in range(n)]
+
+    def serve(self, k: int) -> Serve:
+        """Serve k (0, 1, ...), computed on demand and cached; the same as serves(k + 1)[k]. In
+        replay mode the servable states before it are screened first."""
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
+            raise ConfigError(f"Launcher.serve(k): k must be a non-negative integer, got {k!r}")
+        k = int(k)
+        if self.config.mode is ServeMode.REPLAY:
+            while len(self._serves) <= k:
+                self._serves[len(self._serves)] = self._make_serve(len(self._serves))
+        elif k not in self._serves:
+            self._serves[k] = self._make_serve(k)
+        return self._serves[k]
 
     def __iter__(self) -> Iterator[Serve]:
         """All serves in order; endless except for a replay without `cycle`."""
@@ -362,15 +375,16 @@ class Launcher:
         width, height = c.target_size
         if mode is ServeMode.RANDOM:
             redraws = 0
+            rng = np.random.default_rng([c.seed, 1, k])   # serve k's own stream
             while True:
-                u = self._targets_rng.uniform(size=3)
+                u = rng.uniform(size=3)
                 x = cx + (u[0] - 0.5) * width
                 z = cz + (u[1] - 0.5) * height
-                rng = self.bounce_range(x)
+                bounce = self.bounce_range(x)
                 try:
-                    if rng is None:
+                    if bounce is None:
                         raise ServeError(self._no_bounce_message(x, z))
-                    d = rng[0] + u[2] * (rng[1] - rng[0])
+                    d = bounce[0] + u[2] * (bounce[1] - bounce[0])
                     return self._solved_serve(k, t, x, z, d, redraws)
                 except ServeError as e:
                     self._rejected.append(Rejected(k, str(e)))

@@ -169,8 +169,10 @@ class World:
             CollisionFilterDeclaration().ExcludeBetween(GeometrySet(g["ball"]),
                                                         GeometrySet(arm_geometries)))
 
-    def finalize(self) -> None:
-        """Builds the diagram and the simulator; the ball is parked until the first launch."""
+    def finalize(self, q0=None, v0=None) -> None:
+        """Builds the diagram and the simulator; the arm starts at (q0, v0) (the model's zero pose if
+        None), the ball parked until the first launch. The arm's state is set before the simulator's
+        initialization, so that systems that read it then (the stage machine) see where it is."""
         if self.diagram is not None:
             raise TableTennisError("World.finalize() was already called")
         self.diagram = self.builder.Build()
@@ -187,8 +189,32 @@ class World:
         self.plant_context = self.plant.GetMyMutableContextFromRoot(root)
         aero_system = self.aero.source if self.event_mode else self.aero
         self._aero_context = aero_system.GetMyMutableContextFromRoot(root)
+        self._start(q0, v0, None)
+
+    def reset(self, q0=None, v0=None, before_initialize=None) -> None:
+        """Back to t = 0 in the same diagram: every system's default state and parameters, the arm at
+        (q0, v0), the ball parked, no impacts, launches or pending serves. before_initialize(root
+        context), if given, runs just before the simulator's initialization (to set per-run
+        parameters, e.g. a camera's seed). A reset world runs exactly as a newly built one."""
+        self._require_finalized()
+        root = self.simulator.get_mutable_context()
+        root.SetTime(0.0)
+        self.diagram.SetDefaultContext(root)
+        self._start(q0, v0, before_initialize)
+
+    def _start(self, q0, v0, before_initialize) -> None:
+        self.impacts = []
+        self.launches = []
+        self._pending = []
+        self._rest_at = None
         self._engine = EventEngine(self) if self.event_mode else None
+        if not self.event_mode:
+            self._monitor.clear()
+        if q0 is not None:
+            self.set_arm_state(q0, v0)
         self.park_ball()
+        if before_initialize is not None:
+            before_initialize(self.simulator.get_mutable_context())
         self.simulator.Initialize()
 
     def set_arm_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
@@ -373,6 +399,11 @@ class ContactMonitor:
         self._open: dict[str, tuple] = {}
         self._last: tuple[float, np.ndarray, dict] | None = None
 
+    def clear(self) -> None:
+        """Forget any open contact (the world was reset)."""
+        self._open.clear()
+        self._last = None
+
     def _gaps(self, state: BallState) -> dict[str, tuple[float, np.ndarray]]:
         w = self._w
         out = {s: w.ball_model.gap(s, state.p) for s in ("table", "net", "floor")}
@@ -398,12 +429,13 @@ class ContactMonitor:
                     t_c = t_prev + s * (state.t - t_prev)
                     p_c = p_prev + s * (state.p - p_prev)
                     v_c = v_prev + s * (state.v - v_prev)
-                    v_s = (w.racket_velocity_now().translational() if name == "racket"
-                           else np.zeros(3))
-                    self._open[name] = (t_c, p_c, n, v_c, state.w.copy(), v_s)
+                    racket = name == "racket"
+                    v_s = w.racket_velocity_now().translational() if racket else np.zeros(3)
+                    p_r = w.racket_pose_now().translation().copy() if racket else None
+                    self._open[name] = (t_c, p_c, n, v_c, state.w.copy(), v_s, p_r)
                 elif name in self._open and g >= 0.0:
-                    t_c, p_c, n_c, v_c, w_c, v_s = self._open.pop(name)
+                    t_c, p_c, n_c, v_c, w_c, v_s, p_r = self._open.pop(name)
                     w.record_impact(Impact(t_c, name, p_c, n_c, v_c, state.v.copy(), w_c,
-                                           state.w.copy(), v_surface=v_s))
+                                           state.w.copy(), v_surface=v_s, p_WRacket=p_r))
         self._last = (state.t, state.v.copy(), state.p.copy(), gaps)
         return EventStatus.Succeeded()

@@ -1,0 +1,133 @@
+"""A batch's figures beside the thesis's: `summary(rows)` (the keys of summary.json) and `table`.
+
+Rates are fractions of all serves (error rows included in the count, so an error is never a silent
+success). Means are over the serves they apply to: target error over returns that landed on the table,
+racket-ball offset and the estimates' corrections over hits. The thesis's figures (section 2.4.1,
+the biomimetic player on the real WAM against a ball launcher): 95.5 % of serves hit, 85 % returned
+to the opponent's court, 4.5 % refused ("could not be reached"), 13 cm mean distance between the
+bounce and the target, about 3 cm between the racket's centre and the ball at contact, hitting-point
+estimates corrected by about 2.5 cm and the hitting time by about 20 ms between the first plan and the
+hit; with the true ball state in simulation, 96 % on court.
+"""
+
+from __future__ import annotations
+
+import re
+from collections import Counter
+
+import numpy as np
+
+#: The thesis's figures (section 2.4.1), under this module's summary keys.
+THESIS = {
+    "hit_rate": 0.955,
+    "on_court_rate": 0.85,
+    "refused_rate": 0.045,
+    "mean_target_error_m": 0.13,
+    "mean_racket_ball_offset_m": 0.03,
+    "hit_point_correction_m": 0.025,
+    "hit_time_correction_s": 0.020,
+}
+#: With the true ball state (simulation, section 2.4.1).
+THESIS_TRUE_STATE_ON_COURT = 0.96
+
+#: Refusal reasons grouped by what limited the player (first matching pattern wins).
+REASON_KINDS = (
+    ("joint speed limit", r"speed limit|speed .* exceeds"),
+    ("too little time (t_hp)", r"t_hp"),
+    ("outside the hitting plane", r"outside the hitting plane"),
+    ("no return trajectory", r"no return"),
+    ("IK infeasible", r"IK refused|SNOPT|constraint violated|joint limits"),
+    ("arm would meet the table", r"in or under the table"),
+    ("prediction lost", r"prediction lost"),
+    ("no prediction of a crossing", r"no prediction"),
+)
+
+
+def reason_kind(reason: str | None) -> str:
+    """The group of a refusal reason (REASON_KINDS), 'other' if none matches."""
+    if not reason:
+        return "other"
+    for kind, pattern in REASON_KINDS:
+        if re.search(pattern, reason):
+            return kind
+    return "other"
+
+
+def _mean(values) -> float | None:
+    v = [x for x in values if x is not None and np.isfinite(x)]
+    return float(np.mean(v)) if v else None
+
+
+def summary(rows: list[dict], *, wall_s: float | None = None, workers: int = 1) -> dict:
+    """The batch's figures (module docstring). wall_s: the batch's wall time, for the per-serve
+    figure (else the episodes' own wall times are summed)."""
+    n = len(rows)
+    by = Counter(r["result"] for r in rows)
+    hits = [r for r in rows if r["result"] == "hit"]
+    refused = [r for r in rows if r["result"] == "refused"]
+    ok = [r for r in rows if r["result"] != "error"]
+    if wall_s is None:
+        wall_s = sum(r.get("wall_s", 0.0) for r in ok) / max(workers, 1)
+    out = {
+        "serves": n,
+        "hit_rate": by["hit"] / n if n else 0.0,
+        "on_court_rate": sum(bool(r.get("on_court")) for r in rows) / n if n else 0.0,
+        "refused_rate": by["refused"] / n if n else 0.0,
+        "missed_rate": by["missed"] / n if n else 0.0,
+        "error_rows": by["error"],
+        "mean_target_error_m": _mean(r.get("target_error_m") for r in hits
+                                     if r.get("landing") == "opponent_court"),
+        "mean_racket_ball_offset_m": _mean(r.get("racket_ball_offset_m") for r in hits),
+        "hit_point_correction_m": _mean(r.get("hit_point_correction_m") for r in hits),
+        "hit_time_correction_s": _mean(r.get("hit_time_correction_s") for r in hits),
+        "max_joint_speed_ratio": max((r.get("max_joint_speed_ratio", 0.0) for r in ok),
+                                     default=0.0),
+        "max_joint_torque_ratio": max((r.get("max_joint_torque_ratio", 0.0) for r in ok),
+                                      default=0.0),
+        "wall_s_per_serve": wall_s / n if n else None,
+        "refusal_reasons": dict(Counter(reason_kind(r.get("reason")) for r in refused)),
+        "first_touch": dict(Counter(r.get("first_touch") for r in hits)),
+    }
+    return out
+
+
+def table(s: dict, *, true_state: bool = False) -> str:
+    """The summary beside the thesis's figures, as text."""
+    def pct(x):
+        return "-" if x is None else f"{100 * x:.1f} %"
+
+    def cm(x):
+        return "-" if x is None else f"{100 * x:.1f} cm"
+
+    def ms(x):
+        return "-" if x is None else f"{1e3 * x:.0f} ms"
+
+    thesis_court = THESIS_TRUE_STATE_ON_COURT if true_state else THESIS["on_court_rate"]
+    lines = [f"{'':34s} {'ours':>10s} {'thesis':>10s}",
+             f"{'serves':34s} {s['serves']:>10d}",
+             f"{'hit':34s} {pct(s['hit_rate']):>10s} {pct(THESIS['hit_rate']):>10s}",
+             f"{'returned to the opponent court':34s} {pct(s['on_court_rate']):>10s} "
+             f"{pct(thesis_court):>10s}",
+             f"{'refused':34s} {pct(s['refused_rate']):>10s} {pct(THESIS['refused_rate']):>10s}",
+             f"{'missed':34s} {pct(s['missed_rate']):>10s}",
+             f"{'mean distance to target':34s} {cm(s['mean_target_error_m']):>10s} "
+             f"{cm(THESIS['mean_target_error_m']):>10s}",
+             f"{'racket centre to ball at contact':34s} {cm(s['mean_racket_ball_offset_m']):>10s} "
+             f"{cm(THESIS['mean_racket_ball_offset_m']):>10s}",
+             f"{'hitting point correction':34s} {cm(s['hit_point_correction_m']):>10s} "
+             f"{cm(THESIS['hit_point_correction_m']):>10s}",
+             f"{'hitting time correction':34s} {ms(s['hit_time_correction_s']):>10s} "
+             f"{ms(THESIS['hit_time_correction_s']):>10s}",
+             f"{'largest joint speed / limit':34s} {s['max_joint_speed_ratio']:>10.2f} "
+             f"{'<= 1':>10s}",
+             f"{'largest joint torque / limit':34s} {s['max_joint_torque_ratio']:>10.2f} "
+             f"{'<= 1':>10s}"]
+    if s.get("error_rows"):
+        lines.append(f"{'error rows':34s} {s['error_rows']:>10d}")
+    if s.get("wall_s_per_serve") is not None:
+        lines.append(f"{'wall time per serve':34s} {s['wall_s_per_serve']:>9.2f}s")
+    if s.get("refusal_reasons"):
+        lines.append("refusals: " + ", ".join(f"{k} {v}" for k, v in
+                                              sorted(s["refusal_reasons"].items(),
+                                                     key=lambda kv: -kv[1])))
+    return "\n".join(lines)
