@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# Sets everything up and runs the main job: a short simulated session (balls served at the robot),
-# printing a summary and writing a self-contained Meshcat recording to out/.
+# Sets everything up and runs the main job: the biomimetic player returns 20 seeded serves (2 worker
+# processes); prints its figures beside the thesis's and writes the rows, summary.json, the plots and
+# a self-contained Meshcat recording of the first serves into out/evaluate/.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 bash scripts/setup.sh
-exec .venv/bin/python examples/serve_balls.py --serves 6 --out out/serve_balls.html "$@"
+exec .venv/bin/tabletennis evaluate --player biomimetic --balls 20 --workers 2 --seed 0 \
+    --out out/evaluate --record out/evaluate/replay.html "$@"
