@@ -66,6 +66,9 @@ class ServeChecks:
     max_speed: the launcher's top speed [m/s] (15 m/s: faster than any ball-gun serve needs; a
         faster solution means the request is out of reach).
     horizon: longest flight [s] searched for the bounce and the crossing.
+    reference_step: the RK4 step [s] of the validating flights with the full model (or the model's
+        own step, if that is coarser) (10 ms: a serve's crossing within about 1e-9 m of a 2 ms
+        flight, at a fifth of its cost; the shooting converges to 1e-8 m on it).
     """
 
     net_clearance: float = 0.02
@@ -73,12 +76,13 @@ class ServeChecks:
     tolerance: float = 1e-3
     max_speed: float = 15.0
     horizon: float = 3.0
+    reference_step: float = 0.01
 
     def __post_init__(self) -> None:
         require_nonnegative("ServeChecks", net_clearance=self.net_clearance,
                             table_margin=self.table_margin)
         require_positive("ServeChecks", tolerance=self.tolerance, max_speed=self.max_speed,
-                         horizon=self.horizon)
+                         horizon=self.horizon, reference_step=self.reference_step)
 
 
 @dataclass(frozen=True)
@@ -191,6 +195,7 @@ def solve_serve(p_WLaunch: np.ndarray, target_xz_W: tuple[float, float], y_WBoun
     target = np.array([y_b, x_t, z_t])
     # The search stages fly the table's open plane (smooth in the launch velocity) at a coarse step.
     coarse = model.variant(max_step=max(model.max_step, _COARSE_STEP), geometry=Geometry.OPEN_TABLE)
+    reference = model.variant(max_step=max(model.max_step, checks.reference_step))
     flights = [0]
 
     def residual(v):
@@ -217,7 +222,7 @@ def solve_serve(p_WLaunch: np.ndarray, target_xz_W: tuple[float, float], y_WBoun
 
         def reference_residual(v):
             flights[0] += 1
-            sol, err = _validate(model, BallState.make(t0, p_WLaunch, v, w), target, checks,
+            sol, err = _validate(reference, BallState.make(t0, p_WLaunch, v, w), target, checks,
                                  flights[0])
             validated["sol"] = sol
             return err
