@@ -344,3 +344,10 @@ class MatchSimulator:
         if not rows:
             return Study(rd.RallyData.empty(), games)
         return Study(rd.RallyData(cols), games)
+
+
+def study_config(*, quick: bool = False, seed: int = 0) -> MatchConfig:
+    """The study of benchmarks/irl_recovery.py: best-of-five games and 20 cooperative rallies, or
+    with quick one set per game and 8 cooperative rallies."""
+    return MatchConfig(seed=seed, scoring=ScoringConfig(sets=1) if quick else ScoringConfig(),
+                       cooperative_rallies=8 if quick else 20)
