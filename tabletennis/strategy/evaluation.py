@@ -58,8 +58,8 @@ def strategic(w: np.ndarray) -> np.ndarray:
 class EvaluationConfig:
     """seed: which expert rallies are held out; held_out_rallies: how many (the thesis's 20);
     gamma: discount of the rally feature counts; dominant: planted weights with |w| >= this fraction
-    of the largest count as dominant; key_threshold: a key element is found when its score reaches
-    this fraction of the largest weight."""
+    of the largest count as dominant; key_threshold: a key element comes out when its score (with the
+    thesis's sign) reaches this fraction of the largest weight, i.e. when it is a dominant weight."""
 
     seed: int = 0
     held_out_rallies: int = 20
@@ -68,7 +68,7 @@ class EvaluationConfig:
     relent: RelEntConfig = field(default_factory=RelEntConfig)
     features: FeatureConfig = field(default_factory=FeatureConfig)
     dominant: float = 0.3
-    key_threshold: float = 0.2
+    key_threshold: float = 0.3
 
     def __post_init__(self) -> None:
         require_positive("EvaluationConfig", held_out_rallies=self.held_out_rallies)
@@ -195,7 +195,7 @@ def compare_weights(w_learned: np.ndarray, w_planted: np.ndarray, dominant: floa
     return {"sign_agreement": sign, "rank_correlation": rho, "dominant": names[dom].tolist()}
 
 
-def key_elements(w: np.ndarray, threshold: float = 0.2) -> dict[str, dict]:
+def key_elements(w: np.ndarray, threshold: float = 0.3) -> dict[str, dict]:
     """The thesis's key elements in a reward (thesis 4.4): each one's score and whether it is found
     (score >= threshold x the largest centred strategic weight).
 
