@@ -167,7 +167,10 @@ class MatchSimulator:
                p_opp: np.ndarray, v_opp: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """The striker's launch velocity (3,) in his own (near) frame: a softmax draw over the
         feasible candidates by his reward, before execution noise."""
-        c = self.table.solve(p_hit, self.targets)
+        lo, hi = self.table.drops[0], self.table.drops[-1]
+        p_plan = np.array(p_hit, dtype=float)       # a ball met outside the lookup's heights is
+        p_plan[2] = np.clip(p_plan[2], self.geo.z_land + lo + 1e-9, self.geo.z_land + hi - 1e-9)
+        c = self.table.solve(p_plan, self.targets)  # planned as if from the nearest height in it
         clear = c.z_net - (self.geo.net_top_z + self.geo.ball_radius)
         feas = (c.feasible & (clear >= self.config.min_net_clearance)
                 & (clear <= self.config.max_net_clearance))[:, self.rows_k]

@@ -114,3 +114,10 @@ def test_same_seed_same_study_and_the_data_is_valid():
     rc, dc = other.game(roster.subjects["Naive 1"], roster.opponent, "competitive")
     ra, da = a.game(roster.subjects["Naive 1"], roster.opponent, "competitive")
     assert dc != da
+
+
+def test_a_ball_met_above_the_lookup_is_still_played():
+    sim = MatchSimulator(MatchConfig())
+    v = sim.choose(subject(), False, np.array([0.0, -0.1, 1.5]), np.array([0.0, -3.5]),
+                   np.zeros(2), np.random.default_rng(0))
+    assert v.shape == (3,) and np.all(np.isfinite(v)) and v[1] < 0
