@@ -156,7 +156,8 @@ class FlightTable:
         ii = np.clip(i, 0, J - 2)
         kk = np.broadcast_to(np.arange(K), (C, K))
         D0, D1 = Dm[ii, kk], Dm[ii + 1, kk]
-        span = D1 - D0
+        with np.errstate(invalid="ignore"):            # inf - inf past a row's longest flight
+            span = D1 - D0
         valid = ((i >= 0) & (i < J - 1) & np.isfinite(D1) & (span > 0) & across[:, None])
         w = np.where(valid, (D[:, None] - D0) / np.where(valid, span, 1.0), 0.0)
         lerp = lambda a: np.where(valid, (1 - w) * a[ii, kk] + w * a[ii + 1, kk], np.nan)  # noqa: E731
