@@ -36,3 +36,7 @@ class EstimatorError(TableTennisError, ValueError):
 class RacketSpeedError(TableTennisError):
     """The racket moved faster than the world's hit detection assumes (EventConfig's racket bounds):
     the bound that tripped is named; impacts could otherwise be missed."""
+
+
+class ScoringError(TableTennisError, ValueError):
+    """A point was awarded to a game that is already over, or to no valid player (strategy/)."""
