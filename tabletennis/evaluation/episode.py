@@ -91,7 +91,7 @@ class Session:
         self.log_period = h
         self._logs = {
             "arm": LogVectorOutput(world.arm_state_output, b, publish_period=h),
-            "tau": LogVectorOutput(self.player.controller.torque_output, b, publish_period=h),
+            "tau": LogVectorOutput(world.motors.GetOutputPort("torque"), b, publish_period=h),
             "ball": LogVectorOutput(world.ball_state_output, b, publish_period=h),
             "stage": LogVectorOutput(sm.stage_output, b, publish_period=h),
             "plan": LogVectorOutput(sm.planned_hit_output, b, publish_period=h),

@@ -8,7 +8,8 @@
     world.impacts                            # every impact so far (table, net, racket, floor)
 
 Ports (the same in both impact modes):
-    world.arm_actuation_input   the WAM's actuation input (7 joint torques, N m)
+    world.arm_actuation_input   the WAM's torque command (7 joint torques, N m), through the motors'
+                                torque-speed envelope (world/actuators.py) to the plant
     world.arm_state_output      the WAM's state [q (7), v (7)]
     world.ball_state_output     the ball's true state [p_WBall, v_WBall, w_WBall] (9)
     world.plant, world.scene_graph, world.handles  for players that need more (e.g. visualisation)
@@ -38,6 +39,7 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 
 from tabletennis.ball.model import BallModel, BallState, Impact
 from tabletennis.errors import ConfigError, TableTennisError
+from tabletennis.world.actuators import MotorLimits
 from tabletennis.world.aero import BallAero, HeldBallAero, add_ball_state_readout
 from tabletennis.world.config import ImpactMode, WorldConfig, outside_scene
 from tabletennis.world.events import EventEngine, read_ball_state, write_ball_state
@@ -78,6 +80,15 @@ class World:
         self.blade = BladeGeometry(radius=blade_shape.radius(), thickness=blade_shape.length())
         #: The WAM's joint limits, from the model file.
         self.arm_limits: ArmLimits = arm_limits(self.plant, self.handles.wam)
+        # The motors' torque-speed envelope sits between whatever commands the arm and the plant:
+        # no command can turn a joint faster than its limit (world/actuators.py).
+        self.motors = self.builder.AddSystem(MotorLimits(self.arm_limits.tau_max,
+                                                         self.arm_limits.v_max))
+        self.motors.set_name("wam_motors")
+        self.builder.Connect(self.plant.get_state_output_port(self.handles.wam),
+                             self.motors.GetInputPort("arm_state"))
+        self.builder.Connect(self.motors.GetOutputPort("torque"),
+                             self.plant.get_actuation_input_port(self.handles.wam))
         # The world's one reference ball model; everything that flies the ball in a scenario with this
         # world is handed this model (or a variant of it: the same constants).
         self.ball_model = BallModel.from_world(config, max_step=max(h, 1e-3) if h else 2e-3)
@@ -125,7 +136,9 @@ class World:
     # Ports ----------------------------------------------------------------------------------------
     @property
     def arm_actuation_input(self):
-        return self.plant.get_actuation_input_port(self.handles.wam)
+        """The arm's torque command (7) [N m]; the motors (world/actuators.py) give the plant what
+        their torque-speed envelope allows of it."""
+        return self.motors.GetInputPort("command")
 
     @property
     def arm_state_output(self):
