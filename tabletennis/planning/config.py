@@ -18,6 +18,7 @@ from tabletennis.errors import ConfigError
 from tabletennis.frames import HittingPlaneConfig
 from tabletennis.planning.hitting_point import HitConfig
 from tabletennis.planning.ik import IKConfig
+from tabletennis.planning.limits import FeasibilityConfig
 from tabletennis.planning.strategy import StrategyConfig
 
 
@@ -40,6 +41,11 @@ class StageMachineConfig:
         amplitude of the lateral displacements ... depends on the ball's flight direction", section
         2.2.4). The WAM's J1 turns at most 2.39 rad/s, too slow to cover a fixed backswing's offset
         from a hit at the edge of the stroke's region in the 0.25-0.35 s hitting stage.
+    prepare_early: leave the awaiting stage at the first prediction of a hit, so that the
+        backswing, time-scaled to what the arm can do, has as long as the ball allows (the WAM needs
+        1.2 s to turn from READY to the forehand's backswing at J1's speed limit); False keeps the
+        thesis's rule, at t_hp <= preparation_duration + hitting_duration_max.
+    feasibility: what every segment is checked against before it runs (planning/limits.py).
     """
 
     period: float = 0.002
@@ -53,6 +59,8 @@ class StageMachineConfig:
     replan_time: float = 0.002
     replan_velocity: float = 0.02
     adapt_lateral: bool = True
+    prepare_early: bool = True
+    feasibility: FeasibilityConfig = field(default_factory=FeasibilityConfig)
 
     def __post_init__(self) -> None:
         require_positive("StageMachineConfig", period=self.period,

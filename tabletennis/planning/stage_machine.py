@@ -50,6 +50,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from tabletennis.errors import ConfigError
 from tabletennis.planning.config import StageMachineConfig
+from tabletennis.planning.limits import Feasibility
 from tabletennis.planning.planner import (PLANNED_HIT_SIZE, PlannedHit, Refusal,
                                           first_acceptable)
 from tabletennis.planning.quintic import Segment, evaluate, min_peak_final_acceleration
@@ -101,9 +102,11 @@ class StageMachine(LeafSystem):
         self.config = config
         self.planner = planner
         self.rest = np.asarray(rest, dtype=float).copy()
-        # The joint limits the planner plans with: the hitting trajectory must respect the speed
-        # limits all along (the planner's IK only checks the hit itself).
+        # The joint limits the planner plans with: every segment must respect them all along (the
+        # planner's IK only checks the hit itself), speeds and the torques that run it included.
         self.limits = planner.limits
+        self.feasibility = Feasibility(config.feasibility, planner.limits,
+                                       scene=planner.model.scene)
         self.valid_input = self.DeclareVectorInputPort("valid", 1)
         self.t_hit_input = self.DeclareVectorInputPort("t_hit", 1)
         self.p_WHit_input = self.DeclareVectorInputPort("p_WHit", 3)
@@ -214,7 +217,7 @@ class StageMachine(LeafSystem):
             t_hit, p_hit, v_hit = prediction
             t_hp = t_hit - t
             lead = c.preparation_duration + c.hitting_duration_max
-            if stage is Stage.AWAITING and t_hp > lead + _EPS:
+            if stage is Stage.AWAITING and t_hp > lead + _EPS and not c.prepare_early:
                 return stage, plan
             if t_hp < c.hitting_duration_min - _EPS:
                 return Stage.AWAITING, self._refuse(t, plan, t_hit, f"t_hp {t_hp:.3f} s < "
@@ -230,7 +233,11 @@ class StageMachine(LeafSystem):
                     if isinstance(early, PlannedHit):
                         backswing = self._lateral(backswing, early.q_hit[0] - stroke.comfort[0])
                 t_end = max(t_hit - c.hitting_duration_max, t + 0.5 * c.preparation_duration)
-                seg = Segment.make(t, t_end, q, qd, qdd, backswing, 0.0, 0.0)
+                seg, why = self._fit_rest(t, q, qd, qdd, backswing, t_end - t)
+                if why:
+                    return Stage.AWAITING, self._refuse(t, replace(plan, ball_index=plan.ball_index
+                                                                   + 1), t_hit,
+                                                        f"the backswing: {why}", stage)
                 return Stage.PREPARATION, replace(plan, segment=seg, t_stage_start=t, hit=None,
                                                   ball_index=plan.ball_index + 1)
             # The hitting stage starts now.
@@ -253,7 +260,7 @@ class StageMachine(LeafSystem):
                 finish = stroke.finish
                 if c.adapt_lateral:
                     finish = self._lateral(finish, hit.q_hit[0] - stroke.comfort[0])
-                seg = Segment.make(t0, t0 + c.finishing_duration, q1, qd1, qdd1, finish, 0.0, 0.0)
+                seg, _ = self._fit_rest(t0, q1, qd1, qdd1, finish, c.finishing_duration)
                 return Stage.FINISHING, replace(plan, segment=seg, t_stage_start=t0)
             if (prediction is not None and prediction[0] - t > c.replan_cutoff
                     and self._changed(prediction, (hit.t_hit, hit.p_WHit, hit.v_WHit))
@@ -291,15 +298,16 @@ class StageMachine(LeafSystem):
         return q
 
     def _too_fast(self, seg: Segment) -> str:
-        """'' if the hitting quintic's joint speeds stay inside the limits all along, else why."""
-        v_max = self.limits.v_max
-        _, v, _ = evaluate(seg.alpha, np.linspace(0.0, seg.t1 - seg.t0, 41))
-        ratio = np.max(np.abs(v), axis=0) / v_max
-        k = int(np.argmax(ratio))
-        if ratio[k] > 1.0:
-            return (f"the hitting trajectory needs joint {k + 1} at {ratio[k]:.1f}x its speed "
-                    f"limit {v_max[k]:.2f} rad/s")
-        return ""
+        """'' if the hitting quintic stays inside the arm's limits all along (positions, speeds, the
+        torques that run it), else why."""
+        why = self.feasibility.check(seg)
+        return f"the hitting trajectory: {why}" if why else ""
+
+    def _fit_rest(self, t0: float, q, qd, qdd, goal, nominal: float) -> tuple[Segment, str]:
+        """The quickest feasible quintic from (q, qd, qdd) at t0 to `goal` at rest, no quicker than
+        `nominal` (planning/limits.py); (segment, '') or (the longest tried, why it fails)."""
+        return self.feasibility.fit_rest_segment(
+            lambda a, b: Segment.make(a, b, q, qd, qdd, goal, 0.0, 0.0), t0, nominal)
 
     def _changed(self, prediction, reference) -> bool:
         """Whether prediction (t_hit, p, v) moved beyond the thresholds from reference (same form)."""
@@ -312,7 +320,7 @@ class StageMachine(LeafSystem):
 
     def _to_rest(self, t: float, plan: Plan, reason: str) -> Plan:
         q, qd, qdd = plan.segment.at(t)
-        seg = Segment.make(t, t + self.config.return_duration, q, qd, qdd, self.rest, 0.0, 0.0)
+        seg, _ = self._fit_rest(t, q, qd, qdd, self.rest, self.config.return_duration)
         return replace(plan, segment=seg, t_stage_start=t, hit=None,
                        last_reason=reason or plan.last_reason)
 

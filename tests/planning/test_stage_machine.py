@@ -31,10 +31,11 @@ LIMITS = _model_limits()
 
 class StubPlanner:
     """Plans the stroke's comfort posture with a fixed joint velocity, or refuses; counts calls.
-    Has the WAM's position limits but no speed limits: its hits are not meant to be reachable in
-    time (FarPlanner below tests the speed check)."""
+    Has the WAM's position limits but no speed or torque limits: its hits are not meant to be
+    reachable in time (FarPlanner below tests the speed check)."""
 
-    limits = ArmLimits(LIMITS.q_lo, LIMITS.q_hi, np.full(7, np.inf), LIMITS.tau_max)
+    limits = ArmLimits(LIMITS.q_lo, LIMITS.q_hi, np.full(7, np.inf), np.full(7, np.inf))
+    model = thesis_model()
 
     def __init__(self, refuse=False):
         self.refuse = refuse
@@ -55,6 +56,9 @@ class StubPlanner:
 
 
 def _machine(planner=None, **cfg):
+    """The machine with the thesis's stage timing (preparation at t_hp <= t_as + t_hs) unless cfg
+    says otherwise."""
+    cfg.setdefault("prepare_early", False)
     sm = StageMachine(planner or StubPlanner(), StageMachineConfig(**cfg))
     ctx = sm.CreateDefaultContext()
     sm.arm_state_input.FixValue(ctx, np.concatenate([READY, np.zeros(7)]))
@@ -275,7 +279,7 @@ def test_refuses_a_hitting_trajectory_beyond_the_joint_speed_limits():
     from dataclasses import replace
 
     class FarPlanner(StubPlanner):
-        limits = replace(LIMITS, v_max=np.full(7, 2.0))
+        limits = replace(LIMITS, v_max=np.full(7, 2.0), tau_max=np.full(7, np.inf))
 
         def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None):
             hit = super().plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
