@@ -25,6 +25,7 @@ from tabletennis.ball.events import (SURFACES, BoxSurfaces, Direction, Geometry,
 from tabletennis.ball.flight import acceleration, rk4_step
 from tabletennis.ball.impact import surface_impact
 from tabletennis.ball.params import BallParams, ImpactConfig
+from tabletennis.ball.path import FlightPath
 from tabletennis.errors import ConfigError
 from tabletennis.frames import SceneConfig
 
@@ -80,6 +81,7 @@ class FlightResult:
     impacts: list[Impact]
     crossings: list[Crossing]
     stopped_by: str | None = None   # the surface or crossing that ended the flight, if any
+    path: FlightPath | None = None  # the flight's knots, when simulate was asked to record them
 
 
 @dataclass(frozen=True)
@@ -152,11 +154,12 @@ class BallModel:
                  surfaces: tuple[str, ...] = SURFACES,
                  planes: tuple[PlaneCrossing, ...] = (),
                  stop_on: tuple[str, ...] = (),
-                 max_impacts: int | None = None) -> FlightResult:
+                 max_impacts: int | None = None, record: bool = False) -> FlightResult:
         """Flies the ball from `state` to time t_end through every impact on `surfaces`.
 
         planes: crossings to record (either direction); stop_on: names of surfaces or planes whose
-        first event ends the flight early; max_impacts: end the flight after this many impacts.
+        first event ends the flight early; max_impacts: end the flight after this many impacts;
+        record: also return the flight's knots as a FlightPath (path.py).
         A flight that ends on an impact ends just after it (final = the state the law produced).
         """
         for s in surfaces:
@@ -165,13 +168,16 @@ class BallModel:
         t, p, v, w = state.t, state.p.astype(float), state.v.astype(float), state.w.astype(float)
         impacts: list[Impact] = []
         crossings: list[Crossing] = []
+        knots = _Knots(t, p, v) if record else None
         contacts = self._surfaces.tracker(p, surfaces)
         surf = contacts.contact_at_start(p, v)
         if surf is not None:
             stop = self._impact(t, p, v, w, surf, contacts, impacts, stop_on, max_impacts)
             t, p, v, w = impacts[-1].t, impacts[-1].p, impacts[-1].v_after, impacts[-1].w_after
+            if knots is not None:
+                knots.restart(t, p, v)
             if stop:
-                return FlightResult(BallState(t, p, v, w), impacts, crossings, surf)
+                return _result(BallState(t, p, v, w), impacts, crossings, surf, knots)
         ball, h_max = self.ball, self.max_step
         while t < t_end - 1e-12:
             h = min(h_max, t_end - t)
@@ -186,21 +192,28 @@ class BallModel:
                 pc, vc = rk4_step(p, v, w, s_c * h, ball)
                 crossings.append(Crossing(t + s_c * h, pl.name, pc, vc))
                 if pl.name in stop_on:
-                    return FlightResult(BallState(t + s_c * h, pc, vc, w.copy()), impacts,
-                                        crossings, pl.name)
+                    if knots is not None:
+                        knots.add(t + s_c * h, pc, vc)
+                    return _result(BallState(t + s_c * h, pc, vc, w.copy()), impacts,
+                                   crossings, pl.name, knots)
             if hit is None:
                 contacts.advance()
                 t, p, v = t + h, p1, v1
+                if knots is not None:
+                    knots.add(t, p, v)
                 continue
             s_hit, surf = hit
             th = s_hit * h
             ph, vh = rk4_step(p, v, w, th, ball) if th > 0 else (p, v)
             stop = self._impact(t + th, ph, vh, w, surf, contacts, impacts, stop_on, max_impacts)
             last = impacts[-1]
+            if knots is not None:
+                knots.add(last.t, last.p, last.v_before)
+                knots.restart(last.t, last.p, last.v_after)
             t, p, v, w = last.t, last.p, last.v_after, last.w_after
             if stop:
-                return FlightResult(BallState(t, p, v, w), impacts, crossings, surf)
-        return FlightResult(BallState(t, p, v, w), impacts, crossings, None)
+                return _result(BallState(t, p, v, w), impacts, crossings, surf, knots)
+        return _result(BallState(t, p, v, w), impacts, crossings, None, knots)
 
     def _impact(self, t, p, v, w, surface, contacts, impacts, stop_on, max_impacts) -> bool:
         """Applies `surface`'s law at (t, p, v, w), records it; whether the flight stops here."""
@@ -216,3 +229,31 @@ class BallModel:
         """The first impact on any surface within `horizon` seconds."""
         res = self.simulate(state, state.t + horizon, max_impacts=1)
         return res.impacts[0] if res.impacts else None
+
+
+class _Knots:
+    """The knots of a recorded flight, piece by piece (a new piece after each impact)."""
+
+    def __init__(self, t, p, v):
+        self.pieces: list[tuple[list, list, list]] = []
+        self.restart(t, p, v)
+
+    def restart(self, t, p, v) -> None:
+        self.pieces.append(([t], [np.array(p, dtype=float)], [np.array(v, dtype=float)]))
+
+    def add(self, t, p, v) -> None:
+        ts, ps, vs = self.pieces[-1]
+        if t > ts[-1] + 1e-12:
+            ts.append(t)
+            ps.append(np.array(p, dtype=float))
+            vs.append(np.array(v, dtype=float))
+
+    def path(self) -> FlightPath | None:
+        pieces = tuple((np.array(ts), np.array(ps), np.array(vs))
+                       for ts, ps, vs in self.pieces if len(ts) >= 2)
+        return FlightPath(pieces) if pieces else None
+
+
+def _result(final, impacts, crossings, stopped_by, knots) -> FlightResult:
+    return FlightResult(final, impacts, crossings, stopped_by,
+                        None if knots is None else knots.path())

@@ -80,6 +80,13 @@ class Feasibility:
     # Checks ----------------------------------------------------------------------------------------
     def check(self, trajectory) -> str:
         """'' if the trajectory is feasible over [t0, t1] (module docstring), else the first reason."""
+        ratio, why = self.usage(trajectory)
+        return why if ratio > 1.0 else ""
+
+    def usage(self, trajectory) -> tuple[float, str]:
+        """(the largest share of a limit the trajectory uses, what it is): > 1 is infeasible. Shares:
+        speed / (speed_fraction x limit), torque / (torque_fraction x what the motor gives at that
+        speed), and 1 + the distance past a position limit [rad] when it passes one."""
         c, lim = self.config, self.limits
         ts = np.linspace(trajectory.t0, trajectory.t1, c.samples)
         states = [trajectory.at(float(t)) for t in ts]
@@ -89,24 +96,30 @@ class Feasibility:
         out = np.maximum(q - lim.q_hi, lim.q_lo - q)
         if np.any(out > 1e-9):
             k, j = np.unravel_index(int(np.argmax(out)), out.shape)
-            return (f"joint {j + 1} passes its position limit by {out[k, j]:.3f} rad at "
-                    f"t = {ts[k]:.3f} s")
+            return 1.0 + float(out[k, j]), (f"joint {j + 1} passes its position limit by "
+                                            f"{out[k, j]:.3f} rad at t = {ts[k]:.3f} s")
         speed = np.abs(qd) / (c.speed_fraction * lim.v_max)
-        if np.any(speed > 1.0):
-            k, j = np.unravel_index(int(np.argmax(speed)), speed.shape)
-            return (f"joint {j + 1} needs {speed[k, j] * c.speed_fraction:.2f}x its speed limit "
-                    f"{lim.v_max[j]:.2f} rad/s at t = {ts[k]:.3f} s")
+        ks, js = np.unravel_index(int(np.argmax(speed)), speed.shape)
         tau = self.torques(q, qd, qdd)
         lo, hi = available_torque(qd, lim.tau_max, lim.v_max)
-        room = np.maximum(tau / np.where(tau > 0, c.torque_fraction * hi, np.inf),
-                          tau / np.where(tau < 0, c.torque_fraction * lo, np.inf))
-        room = np.where(np.isfinite(room), room, np.where(tau != 0, np.inf, 0.0))
-        if np.any(room > 1.0):
-            k, j = np.unravel_index(int(np.argmax(room)), room.shape)
-            return (f"joint {j + 1} needs {tau[k, j]:+.1f} N m at t = {ts[k]:.3f} s, beyond "
-                    f"{c.torque_fraction:.0%} of the {hi[k, j] if tau[k, j] > 0 else lo[k, j]:+.1f}"
-                    f" N m its motor gives at {qd[k, j]:+.2f} rad/s")
-        return ""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            room = np.where(tau > 0, tau / (c.torque_fraction * hi),
+                            np.where(tau < 0, tau / (c.torque_fraction * lo), 0.0))
+        room = np.where(np.isnan(room) | (room < 0), np.inf, room)   # no torque that way at all
+        kt, jt = np.unravel_index(int(np.argmax(room)), room.shape)
+        if speed[ks, js] > 1.0 or speed[ks, js] >= room[kt, jt]:   # speed first: it is the cause
+            return float(speed[ks, js]), (
+                f"joint {js + 1} needs {speed[ks, js] * c.speed_fraction:.2f}x its speed limit "
+                f"{lim.v_max[js]:.2f} rad/s at t = {ts[ks]:.3f} s")
+        avail = hi[kt, jt] if tau[kt, jt] > 0 else lo[kt, jt]
+        if not np.isfinite(room[kt, jt]):
+            return float(room[kt, jt]), (
+                f"joint {jt + 1} needs {tau[kt, jt]:+.1f} N m at t = {ts[kt]:.3f} s, which its motor "
+                f"cannot give at {qd[kt, jt]:+.2f} rad/s")
+        return float(room[kt, jt]), (
+            f"joint {jt + 1} needs {tau[kt, jt]:+.1f} N m at t = {ts[kt]:.3f} s, beyond "
+            f"{c.torque_fraction:.0%} of the {avail:+.1f} N m its motor gives at "
+            f"{qd[kt, jt]:+.2f} rad/s")
 
     def fit_rest_segment(self, make, t0: float, nominal: float):
         """The feasible segment make(t0, t0 + T) ending at rest with the shortest T >= nominal.
