@@ -19,3 +19,12 @@ class ServeError(TableTennisError, ValueError):
 
 class DataFormatError(TableTennisError, ValueError):
     """An input file (measured ball states, learned primitives, ...) is malformed or truncated."""
+
+
+class DmpError(TableTennisError, ValueError):
+    """Bad input to a DMP function: a wrong shape, a non-finite value, a too-short demonstration, a
+    non-positive duration."""
+
+
+class TrajectoryError(TableTennisError, ValueError):
+    """Bad boundary conditions, duration or times of a fifth-order trajectory (tabletennis.quintic)."""

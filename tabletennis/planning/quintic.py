@@ -22,13 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tabletennis.errors import TableTennisError
+from tabletennis.errors import TrajectoryError
 
 _S6 = np.sqrt(6.0)
-
-
-class TrajectoryError(TableTennisError, ValueError):
-    """Bad boundary conditions or segment times."""
 
 
 def _boundary_matrix(T: float) -> np.ndarray:

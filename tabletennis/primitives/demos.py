@@ -27,7 +27,7 @@ from typing import Sequence
 
 import numpy as np
 
-from tabletennis.primitives.dmp import DmpError
+from tabletennis.errors import DmpError
 
 N_JOINTS = 7
 # Nominal per-joint values of the stroke (WAM joints 1..7); each demonstration scales them by a seeded

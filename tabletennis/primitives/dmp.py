@@ -73,12 +73,7 @@ from typing import Sequence
 import numpy as np
 
 from tabletennis.config import require_in_range, require_positive
-from tabletennis.errors import ConfigError, TableTennisError
-
-
-class DmpError(TableTennisError, ValueError):
-    """Bad input to a DMP function: a wrong shape, a non-finite value, a too-short demonstration, a
-    non-positive duration."""
+from tabletennis.errors import ConfigError, DmpError
 
 
 class Formulation(enum.Enum):

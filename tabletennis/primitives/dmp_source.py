@@ -44,8 +44,9 @@ from typing import Sequence
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
+from tabletennis.errors import DmpError
 from tabletennis.primitives.dmp import (
-    N_STATE_FIXED, DmpError, DmpPrimitive, DmpState, change_goal, dmp_step, initial_state,
+    N_STATE_FIXED, DmpPrimitive, DmpState, change_goal, dmp_step, initial_state,
     stack_primitives, state_from_vector, state_to_vector)
 
 

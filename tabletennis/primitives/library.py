@@ -39,8 +39,8 @@ from typing import Sequence
 import numpy as np
 
 from tabletennis.config import from_dict, to_dict
-from tabletennis.errors import ConfigError, DataFormatError
-from tabletennis.primitives.dmp import DmpConfig, DmpError, DmpPrimitive, Formulation
+from tabletennis.errors import ConfigError, DataFormatError, DmpError
+from tabletennis.primitives.dmp import DmpConfig, DmpPrimitive, Formulation
 
 FORMAT_NAME = "tabletennis.dmp_library"
 FORMAT_VERSION = 1

@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from tabletennis.planning.quintic import (Segment, TrajectoryError, evaluate,
+from tabletennis.errors import TrajectoryError
+from tabletennis.planning.quintic import (Segment, evaluate,
                                           min_peak_final_acceleration, peak_acceleration,
                                           quintic_coefficients, thesis_final_acceleration)
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
+from tabletennis.errors import DmpError
 from tabletennis.primitives.demos import demonstration_library, striking_demonstration
-from tabletennis.primitives.dmp import DmpError
 
 
 def test_analytic_derivatives_match_finite_differences():

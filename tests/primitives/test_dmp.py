@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from tabletennis.config import from_dict, load_yaml
-from tabletennis.errors import ConfigError, TableTennisError
+from tabletennis.errors import ConfigError, DmpError, TableTennisError
 from tabletennis.primitives.demos import striking_demonstration
 from tabletennis.primitives.dmp import (
-    AmplitudeScaling, Dmp, DmpConfig, DmpError, Formulation, Regression, amplitude_scaling,
+    AmplitudeScaling, Dmp, DmpConfig, Formulation, Regression, amplitude_scaling,
     basis_activations, basis_centers, basis_widths, canonical_step, change_goal, dmp_step,
     evaluate_target, forcing_term, initial_state, learn_primitive, phase_at_time, quintic_coefficients,
     rollout, stack_primitives, state_from_vector, state_size, state_to_vector, time_of_phase,

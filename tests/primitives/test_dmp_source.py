@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
+from tabletennis.errors import DmpError
 from tabletennis.primitives.demos import striking_demonstration
 from tabletennis.primitives.dmp import (
-    DmpError, change_goal, dmp_step, initial_state, learn_primitive, rollout)
+    change_goal, dmp_step, initial_state, learn_primitive, rollout)
 from tabletennis.primitives.dmp_source import DmpSource
 
 D = 7
