@@ -46,7 +46,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from tabletennis.config import require_positive
 from tabletennis.errors import ConfigError
 from tabletennis.planning.planner import PLANNED_HIT_SIZE, HitPlanner, PlannedHit, Refusal
-from tabletennis.planning.quintic import Segment, evaluate, min_peak_final_acceleration
+from tabletennis.quintic import Segment, min_peak_final_acceleration, polynomial as evaluate
 from tabletennis.planning.strokes import STROKES, stroke_for
 from tabletennis.control.postures import READY
 

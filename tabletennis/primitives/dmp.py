@@ -17,9 +17,10 @@ and three transformed systems, written with v = tau * dy/dt:
     MUELLING (the thesis's modified hitting primitive, Eq. 3.8):
         tau v' = alpha_y (beta_y (g - y) + g-dot tau - v) + g-ddot tau^2 + eta f(z),
         eta = (1 + g_f - y_0)^2 / (1 + a)^2, a = the demonstration's amplitude,
-        g, g-dot, g-ddot: a fifth-order polynomial in t = -tau ln(z) / alpha_z from (y_0, y-dot_0,
-        y-ddot_0) at t = 0 to (g_f, g-dot_f, 0) at t = T_f; outside [0, T_f] its velocity and
-        acceleration are held constant (so g continues as a line with slope g-dot_f after T_f).
+        g, g-dot, g-ddot: a fifth-order polynomial (tabletennis.quintic) in t = -tau ln(z) / alpha_z
+        from (y_0, y-dot_0, y-ddot_0) at t = 0 to (g_f, g-dot_f, 0) at t = T_f; after T_f it goes on
+        with its end acceleration, 0, held: the line with slope g-dot_f (Eq. 3.8's "velocity and
+        acceleration is set constant outside the interval [0, T_f]"; t never precedes 0).
 
 Here tau is the movement's duration T_f: -tau ln(z)/alpha_z is then the time since the start, and every
 moving target reaches g_f at t = tau (Eq. 3.6's g^0 = g_f - tau g-dot_f says so).
@@ -74,6 +75,7 @@ import numpy as np
 
 from tabletennis.config import require_in_range, require_positive
 from tabletennis.errors import ConfigError, DmpError
+from tabletennis.quintic import evaluate, quintic_coefficients
 
 
 class Formulation(enum.Enum):
@@ -212,52 +214,6 @@ def forcing_term(z: np.ndarray, weights: np.ndarray, centers: np.ndarray,
     return (psi @ weights.T) * (np.asarray(z)[:, None] / psi.sum(axis=1, keepdims=True))
 
 
-# Moving targets -----------------------------------------------------------------------------------
-
-def quintic_coefficients(p0: np.ndarray, v0: np.ndarray, a0: np.ndarray, p1: np.ndarray,
-                         v1: np.ndarray, a1: np.ndarray, duration: float) -> np.ndarray:
-    """Coefficients b (6, D) of the fifth-order polynomial g(u) = sum_i b_i u^i on [0, duration] with
-    g(0) = p0, g'(0) = v0, g''(0) = a0, g(T) = p1, g'(T) = v1, g''(T) = a1 (all (D,)). `duration` 0 gives
-    the line through p1 with slope v1 (used when a goal changes at or after T_f)."""
-    p0, v0, a0, p1, v1, a1 = (np.asarray(x, dtype=float) for x in (p0, v0, a0, p1, v1, a1))
-    b = np.zeros((6,) + p0.shape)
-    if duration <= 0.0:
-        b[0], b[1] = p1, v1
-        return b
-    T = duration
-    dp = p1 - p0
-    b[0], b[1], b[2] = p0, v0, 0.5 * a0
-    b[3] = (20.0 * dp - (8.0 * v1 + 12.0 * v0) * T - (3.0 * a0 - a1) * T**2) / (2.0 * T**3)
-    b[4] = (-30.0 * dp + (14.0 * v1 + 16.0 * v0) * T + (3.0 * a0 - 2.0 * a1) * T**2) / (2.0 * T**4)
-    b[5] = (12.0 * dp - 6.0 * (v1 + v0) * T - (a0 - a1) * T**2) / (2.0 * T**5)
-    return b
-
-
-def evaluate_target(coefficients: np.ndarray, u: np.ndarray,
-                    duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Position, velocity, acceleration (each (K, D)) of a target polynomial (6, D) at local times
-    u (K,).
-
-    Outside [0, duration] the velocity and acceleration are held at their boundary values (Eq. 3.8's
-    rule): before 0 the target rests at g(0); after `duration` it moves on as the line
-    g(T) + g'(T) (u - T). Every target here ends with g''(T) = 0, so the held acceleration is 0 and
-    the two holds agree.
-    """
-    u = np.asarray(u, dtype=float)
-    uc = np.clip(u, 0.0, max(duration, 0.0))
-    powers = uc[:, None] ** np.arange(6)                                            # (K, 6)
-    i = np.arange(6)
-    d1 = np.zeros_like(powers)
-    d1[:, 1:] = powers[:, :-1] * i[1:]
-    d2 = np.zeros_like(powers)
-    d2[:, 2:] = powers[:, :-2] * (i[2:] * (i[2:] - 1))
-    g = powers @ coefficients
-    gd = d1 @ coefficients
-    gdd = d2 @ coefficients
-    beyond = np.maximum(u - max(duration, 0.0), 0.0)
-    return g + gd * beyond[:, None], gd, gdd
-
-
 # The learned primitive ----------------------------------------------------------------------------
 
 @dataclass(frozen=True, eq=False)
@@ -367,14 +323,17 @@ def target_coefficients(formulation: Formulation, goal_position: np.ndarray,
                         goal_velocity: np.ndarray, tau: float) -> np.ndarray:
     """The stateless target polynomials (6, D) of IJSPEERT (g = g_f) and KOBER (Eq. 3.6:
     g = g^0 + g-dot_f t, g^0 = g_f - tau g-dot_f, i.e. g^0 - g-dot_f tau ln(z)/alpha_z), on [0, tau]."""
-    b = np.zeros((6, goal_position.shape[0]))
     if formulation is Formulation.IJSPEERT:
-        b[0] = goal_position
-    elif formulation is Formulation.KOBER:
-        b[0] = goal_position - tau * goal_velocity
-        b[1] = goal_velocity
-    else:
-        raise DmpError("MUELLING's target is a re-planned quintic; use initial_state / change_goal")
+        return line_coefficients(goal_position, np.zeros_like(goal_position))
+    if formulation is Formulation.KOBER:
+        return line_coefficients(goal_position - tau * goal_velocity, goal_velocity)
+    raise DmpError("MUELLING's target is a re-planned quintic; use initial_state / change_goal")
+
+
+def line_coefficients(position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+    """The target polynomial (6, D) of the line position + velocity u (both (D,)) in its local time u."""
+    b = np.zeros((6, position.shape[0]))
+    b[0], b[1] = position, velocity
     return b
 
 
@@ -463,8 +422,12 @@ def virtual_time(primitive: DmpPrimitive, state: DmpState) -> float:
 
 
 def _target_at(state: DmpState, t: np.ndarray):
-    return evaluate_target(state.target_coefficients, np.asarray(t) - state.target_start,
-                           state.target_end - state.target_start)
+    """The target's position, velocity, acceleration (K, D) at the virtual times t (K,) (s): its
+    polynomial in u = t - target_start over [0, target_end - target_start], continued past the end
+    with the end's acceleration held (tabletennis.quintic's rule). The targets end with zero
+    acceleration, so they move on as a line; the virtual time never precedes target_start."""
+    return evaluate(state.target_coefficients, np.asarray(t) - state.target_start,
+                    duration=state.target_end - state.target_start)
 
 
 def _acceleration_at_state(primitive: DmpPrimitive, state: DmpState) -> np.ndarray:
@@ -494,7 +457,7 @@ def initial_state(primitive: DmpPrimitive, *, start_position=None, start_velocit
     gdf = pick("goal_velocity", goal_velocity, primitive.goal_velocity)
     tau = _as_duration("duration", primitive.duration if duration is None else duration)
     if primitive.formulation is Formulation.MUELLING:
-        b = quintic_coefficients(y0, yd0, ydd0, gf, gdf, np.zeros(D), tau)
+        b = quintic_coefficients(duration=tau, p_i=y0, v_i=yd0, a_i=ydd0, p_f=gf, v_f=gdf, a_f=0.0)
     else:
         b = target_coefficients(primitive.formulation, gf, gdf, tau)
     state = DmpState(phase=1.0, position=y0, velocity=yd0, acceleration=np.zeros(D),
@@ -525,11 +488,11 @@ def change_goal(primitive: DmpPrimitive, state: DmpState, *, goal_position=None,
         t_new = float(time_of_phase(state.phase, tau, primitive.config.alpha_z))
         remaining = tau - t_new
         if remaining > _MIN_REPLAN_TIME:
-            b = quintic_coefficients(g[0], gd[0], gdd[0], gf, gdf, np.zeros(D), remaining)
+            b = quintic_coefficients(duration=remaining, p_i=g[0], v_i=gd[0], a_i=gdd[0], p_f=gf,
+                                     v_f=gdf, a_f=0.0)
             start, end = t_new, tau
         else:
-            b = quintic_coefficients(g[0], gd[0], gdd[0], gf + gdf * (t_new - tau), gdf, np.zeros(D),
-                                     0.0)
+            b = line_coefficients(gf + gdf * (t_new - tau), gdf)
             start, end = t_new, t_new
     else:
         b, start, end = target_coefficients(primitive.formulation, gf, gdf, tau), 0.0, tau
@@ -699,11 +662,11 @@ def reference_forcing(formulation: Formulation, config: DmpConfig, t: np.ndarray
     """
     tau = float(t[-1])
     z = phase_at_time(t, tau, config.alpha_z)   # Eq. 3.5 integrated exactly at constant tau
-    D = q.shape[1]
     gf, gdf = q[-1], qd[-1]
     if formulation is Formulation.MUELLING:
-        b = quintic_coefficients(q[0], qd[0], qdd[0], gf, gdf, np.zeros(D), tau)
-        g, gd, gdd = evaluate_target(b, t, tau)
+        b = quintic_coefficients(duration=tau, p_i=q[0], v_i=qd[0], a_i=qdd[0], p_f=gf, v_f=gdf,
+                                 a_f=0.0)
+        g, gd, gdd = evaluate(b, t, duration=tau)
         f = tau**2 * qdd - config.alpha_y * (config.beta_y * (g - q) + tau * (gd - qd)) - tau**2 * gdd
         return z, f
     eta = gf - q[0]

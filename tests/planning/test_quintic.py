@@ -1,37 +1,115 @@
+"""The one fifth-order polynomial (tabletennis.quintic, thesis Appendix A): boundary conditions, the
+extrapolation rule outside [0, T], the final acceleration of Eq. 5.9 and its exact minimiser, the
+keyword-only call style and the input checks."""
+
 import numpy as np
 import pytest
 
-from tabletennis.errors import TrajectoryError
-from tabletennis.planning.quintic import (Segment, evaluate,
-                                          min_peak_final_acceleration, peak_acceleration,
-                                          quintic_coefficients, thesis_final_acceleration)
+from tabletennis.errors import TableTennisError, TrajectoryError
+from tabletennis.quintic import (Segment, evaluate, min_peak_final_acceleration, peak_acceleration,
+                                 polynomial, quintic_coefficients, thesis_final_acceleration)
+
+NAMES = ("p_i", "v_i", "a_i", "p_f", "v_f", "a_f")
+
+
+def coefficients(T, b):
+    """quintic_coefficients with the boundary values b (6, n) in the order of NAMES."""
+    return quintic_coefficients(duration=T, **dict(zip(NAMES, b)))
 
 
 def _peak_acc(alpha, T):
-    _, _, a = evaluate(alpha, np.linspace(0.0, T, 3001))
+    _, _, a = evaluate(alpha, np.linspace(0.0, T, 3001), duration=T)
     return np.max(np.abs(a), axis=0)
+
+
+def _eq_5_4_matrix(T):
+    """M of Eq. 5.4 with t_i = 0, t_f = T."""
+    return np.array([
+        [1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 2.0, 0.0, 0.0, 0.0],
+        [1.0, T, T**2, T**3, T**4, T**5],
+        [0.0, 1.0, 2 * T, 3 * T**2, 4 * T**3, 5 * T**4],
+        [0.0, 0.0, 2.0, 6 * T, 12 * T**2, 20 * T**3],
+    ])
 
 
 def test_boundary_conditions_are_met():
     rng = np.random.default_rng(3)
     for _ in range(20):
         T = rng.uniform(0.1, 1.0)
-        b = rng.normal(size=(6, 7)) * [1, 3, 20, 1, 3, 20][0]
-        alpha = quintic_coefficients(T, *b)
-        p0, v0, a0 = evaluate(alpha, 0.0)
-        p1, v1, a1 = evaluate(alpha, T)
+        b = rng.normal(size=(6, 7)) * np.array([1, 3, 20, 1, 3, 20])[:, None]
+        alpha = coefficients(T, b)
+        p0, v0, a0 = evaluate(alpha, 0.0, duration=T)
+        p1, v1, a1 = evaluate(alpha, T, duration=T)
         np.testing.assert_allclose(np.array([p0, v0, a0, p1, v1, a1]), b, atol=1e-9)
+        g, gd, gdd = evaluate(alpha, np.array([0.0, T]), duration=T)   # the array path agrees
+        np.testing.assert_allclose(np.array([g[0], gd[0], gdd[0], g[1], gd[1], gdd[1]]), b, atol=1e-9)
+
+
+def test_the_closed_form_solves_eq_5_4():
+    rng = np.random.default_rng(8)
+    for T in (0.05, 0.3, 1.0, 2.5):
+        b = rng.normal(size=(6, 5))
+        np.testing.assert_allclose(coefficients(T, b), np.linalg.solve(_eq_5_4_matrix(T), b),
+                                   rtol=1e-9, atol=1e-9)
+
+
+def test_scalar_boundary_values_broadcast_against_vectors():
+    alpha = quintic_coefficients(duration=0.4, p_i=np.array([0.0, 1.0, -2.0]), v_i=0.0, a_i=0.0,
+                                 p_f=1.0, v_f=np.array([0.5, 0.0, 1.0]), a_f=0.0)
+    assert alpha.shape == (6, 3)
+    p, v, a = evaluate(alpha, 0.4, duration=0.4)
+    np.testing.assert_allclose(p, 1.0, atol=1e-12)
+    np.testing.assert_allclose(v, [0.5, 0.0, 1.0], atol=1e-12)
+    assert quintic_coefficients(duration=1.0, p_i=0, v_i=0, a_i=0, p_f=1, v_f=0, a_f=0).shape == (6, 1)
 
 
 def test_derivatives_are_consistent():
     rng = np.random.default_rng(4)
-    alpha = quintic_coefficients(0.3, *rng.normal(size=(6, 7)))
+    alpha = coefficients(0.3, rng.normal(size=(6, 7)))
     h = 1e-6
-    p_m, v_m, _ = evaluate(alpha, 0.1 - h)
-    p_p, v_p, _ = evaluate(alpha, 0.1 + h)
-    _, v, a = evaluate(alpha, 0.1)
+    p_m, v_m, _ = evaluate(alpha, 0.1 - h, duration=0.3)
+    p_p, v_p, _ = evaluate(alpha, 0.1 + h, duration=0.3)
+    _, v, a = evaluate(alpha, 0.1, duration=0.3)
     np.testing.assert_allclose((p_p - p_m) / (2 * h), v, rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose((v_p - v_m) / (2 * h), a, rtol=1e-5, atol=1e-5)
+
+
+def test_outside_the_span_the_nearer_ends_acceleration_is_held():
+    rng = np.random.default_rng(9)
+    T = 0.3
+    b = rng.normal(size=(6, 4)) * np.array([1, 3, 20, 1, 3, 20])[:, None]   # a_i, a_f != 0
+    alpha = coefficients(T, b)
+    for tau, (p, v, a), d in ((T + 0.07, b[3:], 0.07), (-0.05, b[:3], -0.05)):
+        expected = (p + v * d + 0.5 * a * d * d, v + a * d, a)
+        got = evaluate(alpha, tau, duration=T)
+        np.testing.assert_allclose(np.array(got), np.array(expected), rtol=1e-9, atol=1e-9)
+        got = evaluate(alpha, np.array([tau, tau]), duration=T)     # the array path: the same rule
+        np.testing.assert_allclose(np.array(got)[:, 1], np.array(expected), rtol=1e-9, atol=1e-9)
+    # Position, velocity and acceleration are continuous across both ends.
+    for edge in (0.0, T):
+        inside = np.array(evaluate(alpha, np.array([edge - 1e-9, edge + 1e-9]), duration=T))
+        np.testing.assert_allclose(inside[:, 0], inside[:, 1], rtol=1e-6, atol=1e-6)
+    # The bare polynomial is what evaluate follows inside, and not what it does outside.
+    taus = np.linspace(0.0, T, 7)
+    np.testing.assert_array_equal(np.array(polynomial(alpha, taus)),
+                                  np.array(evaluate(alpha, taus, duration=T)))
+    assert not np.allclose(polynomial(alpha, T + 0.2)[2], evaluate(alpha, T + 0.2, duration=T)[2])
+
+
+def test_a_zero_end_acceleration_continues_as_a_line_and_a_zero_duration_is_a_point():
+    alpha = quintic_coefficients(duration=0.5, p_i=[0.0, 0.0], v_i=0.0, a_i=[1.0, -3.0],
+                                 p_f=[1.0, -1.0], v_f=[2.0, 0.5], a_f=0.0)
+    g, gd, gdd = evaluate(alpha, np.array([0.5, 0.6, 0.9]), duration=0.5)
+    np.testing.assert_allclose(gd, [[2.0, 0.5]] * 3, atol=1e-10)
+    np.testing.assert_allclose(gdd, 0.0, atol=1e-9)
+    np.testing.assert_allclose(g[2] - g[0], [0.8, 0.2], atol=1e-10)
+    line = np.zeros((6, 2))
+    line[0], line[1] = [1.0, 2.0], [0.5, -1.0]
+    g, gd, gdd = evaluate(line, np.array([-0.2, 0.0, 0.3]), duration=0.0)
+    np.testing.assert_allclose(g, [[0.9, 2.2], [1.0, 2.0], [1.15, 1.7]], atol=1e-15)
+    np.testing.assert_allclose(gd, [[0.5, -1.0]] * 3, atol=0)
 
 
 def test_min_peak_final_acceleration_beats_zero_final_acceleration():
@@ -42,13 +120,14 @@ def test_min_peak_final_acceleration_beats_zero_final_acceleration():
         v_i = np.zeros(7)
         v_f = rng.normal(size=7) * 3.0
         a_f = min_peak_final_acceleration(T, p_i, v_i, p_f, v_f)
-        best = _peak_acc(quintic_coefficients(T, p_i, v_i, 0.0, p_f, v_f, a_f), T)
-        zero = _peak_acc(quintic_coefficients(T, p_i, v_i, 0.0, p_f, v_f, 0.0), T)
+        kw = dict(duration=T, p_i=p_i, v_i=v_i, a_i=0.0, p_f=p_f, v_f=v_f)
+        best = _peak_acc(quintic_coefficients(**kw, a_f=a_f), T)
+        zero = _peak_acc(quintic_coefficients(**kw, a_f=0.0), T)
         assert np.all(best <= zero + 1e-9)
         assert np.mean(best < 0.99 * zero) > 0.5
         # and hits every boundary condition, including its own a_f
-        alpha = quintic_coefficients(T, p_i, v_i, 0.0, p_f, v_f, a_f)
-        p1, v1, a1 = evaluate(alpha, T)
+        alpha = quintic_coefficients(**kw, a_f=a_f)
+        p1, v1, a1 = evaluate(alpha, T, duration=T)
         np.testing.assert_allclose(p1, p_f, atol=1e-9)
         np.testing.assert_allclose(v1, v_f, atol=1e-9)
         np.testing.assert_allclose(a1, a_f, atol=1e-7)
@@ -56,18 +135,23 @@ def test_min_peak_final_acceleration_beats_zero_final_acceleration():
 
 def test_exact_peak_matches_dense_sampling():
     rng = np.random.default_rng(7)
-    alpha = quintic_coefficients(0.3, *rng.normal(size=(6, 7)) * 5)
-    np.testing.assert_allclose(peak_acceleration(alpha, 0.3), _peak_acc(alpha, 0.3), rtol=1e-3)
+    alpha = coefficients(0.3, rng.normal(size=(6, 7)) * 5)
+    np.testing.assert_allclose(peak_acceleration(alpha, duration=0.3), _peak_acc(alpha, 0.3),
+                               rtol=1e-3)
+
+
+def _peak_for(T, p_i, p_f, v_f, a_f):
+    alpha = quintic_coefficients(duration=T, p_i=p_i, v_i=0.0, a_i=0.0, p_f=p_f, v_f=v_f, a_f=a_f)
+    return _peak_acc(alpha, T)[0]
 
 
 def test_thesis_closed_form_is_near_the_minimiser_for_a_typical_stroke():
     # rest-to-hit: zero start velocity, a fast end velocity (the case Eq. 5.9 was derived for)
     T, p_i, p_f, v_f = 0.3, 0.0, 0.5, 4.0
-    closed = float(thesis_final_acceleration(T, p_i, 0.0, p_f, v_f))
+    closed = float(thesis_final_acceleration(duration=T, p_i=p_i, v_i=0.0, p_f=p_f, v_f=v_f)[0])
     exact = float(min_peak_final_acceleration(T, p_i, 0.0, p_f, v_f)[0])
-    pk = lambda a: _peak_acc(quintic_coefficients(T, p_i, 0.0, 0.0, p_f, v_f, a), T)[0]
-    assert pk(closed) <= 1.02 * pk(exact)
-    assert pk(exact) < 0.9 * pk(0.0)
+    assert _peak_for(T, p_i, p_f, v_f, closed) <= 1.02 * _peak_for(T, p_i, p_f, v_f, exact)
+    assert _peak_for(T, p_i, p_f, v_f, exact) < 0.9 * _peak_for(T, p_i, p_f, v_f, 0.0)
 
 
 def test_min_peak_final_acceleration_is_the_brute_force_minimax():
@@ -76,17 +160,54 @@ def test_min_peak_final_acceleration_is_the_brute_force_minimax():
     p_i, p_f, v_f = rng.normal(), rng.normal(), 3 * rng.normal()
     a_f = float(min_peak_final_acceleration(T, p_i, 0.0, p_f, v_f)[0])
     grid = np.linspace(a_f - 100, a_f + 100, 2001)
-    peaks = [_peak_acc(quintic_coefficients(T, p_i, 0.0, 0.0, p_f, v_f, a), T)[0] for a in grid]
-    best = float(np.min(peaks))
-    ours = _peak_acc(quintic_coefficients(T, p_i, 0.0, 0.0, p_f, v_f, a_f), T)[0]
-    assert ours <= 1.001 * best
+    best = float(np.min([_peak_for(T, p_i, p_f, v_f, a) for a in grid]))
+    assert _peak_for(T, p_i, p_f, v_f, a_f) <= 1.001 * best
 
 
-def test_bad_duration_raises():
-    with pytest.raises(TrajectoryError, match="T=0"):
-        quintic_coefficients(0.0, 0, 0, 0, 1, 0, 0)
+def test_positional_and_incomplete_calls_are_rejected():
+    with pytest.raises(TypeError):
+        quintic_coefficients(0.3, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0)        # planner's old order
+    with pytest.raises(TypeError):
+        quintic_coefficients(0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.3)        # the DMP's old order
+    with pytest.raises(TypeError):
+        quintic_coefficients(duration=0.3, p_i=0.0, v_i=0.0, a_i=0.0, p_f=1.0, v_f=0.0)   # no a_f
+    alpha = quintic_coefficients(duration=0.3, p_i=0.0, v_i=0.0, a_i=0.0, p_f=1.0, v_f=0.0, a_f=0.0)
+    with pytest.raises(TypeError):
+        evaluate(alpha, 0.1, 0.3)
+    with pytest.raises(TypeError):
+        evaluate(alpha, 0.1)                                             # the span is required
+    with pytest.raises(TypeError):
+        peak_acceleration(alpha, 0.3)
+    with pytest.raises(TypeError):
+        thesis_final_acceleration(0.3, 0.0, 0.0, 1.0, 0.0)
+
+
+def test_bad_input_raises_a_trajectory_error_naming_it():
+    ok = dict(p_i=0.0, v_i=0.0, a_i=0.0, p_f=1.0, v_f=0.0, a_f=0.0)
+    with pytest.raises(TrajectoryError, match="duration=0"):
+        quintic_coefficients(duration=0.0, **ok)
+    with pytest.raises(TrajectoryError, match="duration=nan"):
+        quintic_coefficients(duration=float("nan"), **ok)
+    with pytest.raises(TrajectoryError, match="number of seconds"):
+        quintic_coefficients(duration=np.array([0.3, 0.4]), **ok)
+    with pytest.raises(TrajectoryError, match="number of seconds"):
+        quintic_coefficients(duration=True, **ok)
+    with pytest.raises(TrajectoryError, match="finite.*'v_f'"):
+        quintic_coefficients(duration=0.3, **{**ok, "v_f": [0.0, np.inf]})
+    with pytest.raises(TrajectoryError, match=r"one shape.*\(3,\).*\(2,\)"):
+        quintic_coefficients(duration=0.3, **{**ok, "p_i": np.zeros(3), "p_f": np.ones(2)})
+    with pytest.raises(TrajectoryError, match=r"\(n,\) arrays"):
+        quintic_coefficients(duration=0.3, **{**ok, "p_i": np.zeros((2, 2))})
+    alpha = quintic_coefficients(duration=0.3, **ok)
+    with pytest.raises(TrajectoryError, match=r"shape \(6, n\), got \(5, 1\)"):
+        evaluate(alpha[:5], 0.1, duration=0.3)
+    with pytest.raises(TrajectoryError, match="non-negative"):
+        evaluate(alpha, 0.1, duration=-0.1)
     with pytest.raises(TrajectoryError):
         min_peak_final_acceleration(-1.0, 0, 0, 1, 0)
+    with pytest.raises(TrajectoryError, match="duration=0.0"):
+        Segment.make(1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0)
+    assert issubclass(TrajectoryError, TableTennisError) and issubclass(TrajectoryError, ValueError)
 
 
 def test_segment_holds_its_ends():
@@ -97,3 +218,18 @@ def test_segment_holds_its_ends():
     np.testing.assert_allclose(qd, 0.0, atol=1e-9)
     q, _, _ = seg.at(0.0)
     np.testing.assert_allclose(q, 0.0, atol=1e-12)
+
+
+def test_segment_follows_the_same_rule_in_absolute_time():
+    rng = np.random.default_rng(10)
+    b = rng.normal(size=(6, 7))
+    seg = Segment.make(2.0, 2.3, *b)
+    for t in (1.9, 2.0, 2.1, 2.3, 2.45):
+        np.testing.assert_allclose(np.array(seg.at(t)), np.array(evaluate(seg.alpha, t - 2.0,
+                                                                          duration=0.3)),
+                                   rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(np.array(seg.at(2.0)), b[:3], atol=1e-12)   # its start state
+    np.testing.assert_allclose(np.array(seg.end()), b[3:], atol=1e-9)
+    q, qd, qdd = Segment.hold(0.0, np.arange(3.0)).at(5.0)
+    np.testing.assert_array_equal(q, np.arange(3.0))
+    assert not qd.any() and not qdd.any()

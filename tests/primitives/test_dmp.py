@@ -9,11 +9,11 @@ import pytest
 from tabletennis.config import from_dict, load_yaml
 from tabletennis.errors import ConfigError, DmpError, TableTennisError
 from tabletennis.primitives.demos import striking_demonstration
+from tabletennis.quintic import evaluate, quintic_coefficients
 from tabletennis.primitives.dmp import (
     AmplitudeScaling, Dmp, DmpConfig, Formulation, Regression, amplitude_scaling,
     basis_activations, basis_centers, basis_widths, canonical_step, change_goal, dmp_step,
-    evaluate_target, forcing_term, initial_state, learn_primitive, phase_at_time, quintic_coefficients,
-    rollout, stack_primitives, state_from_vector, state_size, state_to_vector, time_of_phase,
+    forcing_term, initial_state, learn_primitive, phase_at_time, rollout, stack_primitives, state_from_vector, state_size, state_to_vector, time_of_phase,
     virtual_time)
 
 
@@ -62,37 +62,41 @@ def test_forcing_term_is_a_normalised_basis_average_times_z():
     np.testing.assert_allclose(forcing_term(z, weights, c, w), np.outer(z, [2.0, -1.0]), rtol=1e-12)
 
 
-# Moving target ------------------------------------------------------------------------------------
+# Moving target (Eq. 3.8: the shared quintic of tabletennis.quintic, ending with zero acceleration) --
+
+def target(p0, v0, a0, p1, v1, T):
+    """The MUELLING target polynomial: from (p0, v0, a0) to (p1, v1, 0) over T."""
+    return quintic_coefficients(duration=T, p_i=p0, v_i=v0, a_i=a0, p_f=p1, v_f=v1, a_f=0.0)
+
 
 def test_quintic_meets_its_six_boundary_conditions():
     rng = np.random.default_rng(0)
     p0, v0, a0, p1, v1 = rng.normal(size=(5, 3))
     T = 0.37
-    b = quintic_coefficients(p0, v0, a0, p1, v1, np.zeros(3), T)
-    g, gd, gdd = evaluate_target(b, np.array([0.0, T]), T)
+    b = target(p0, v0, a0, p1, v1, T)
+    g, gd, gdd = evaluate(b, np.array([0.0, T]), duration=T)
     np.testing.assert_allclose([g[0], gd[0], gdd[0]], [p0, v0, a0], atol=1e-12)
     np.testing.assert_allclose([g[1], gd[1], gdd[1]], [p1, v1, np.zeros(3)], atol=1e-10)
 
 
 def test_target_velocity_and_acceleration_are_held_outside_the_interval():
-    b = quintic_coefficients(np.zeros(2), np.zeros(2), np.zeros(2), np.array([1.0, -1.0]),
-                             np.array([2.0, 0.5]), np.zeros(2), 0.5)
-    g, gd, gdd = evaluate_target(b, np.array([0.5, 0.6, 0.9]), 0.5)
+    b = target(np.zeros(2), np.zeros(2), np.zeros(2), np.array([1.0, -1.0]), np.array([2.0, 0.5]), 0.5)
+    g, gd, gdd = evaluate(b, np.array([0.5, 0.6, 0.9]), duration=0.5)
     np.testing.assert_allclose(gd, [[2.0, 0.5]] * 3, atol=1e-10)
     np.testing.assert_allclose(gdd, 0.0, atol=1e-9)
     np.testing.assert_allclose(g[2] - g[0], [0.8, 0.2], atol=1e-10)
-    g0, gd0, _ = evaluate_target(b, np.array([-0.1]), 0.5)
+    g0, gd0, _ = evaluate(b, np.array([-0.1]), duration=0.5)
     np.testing.assert_allclose(g0[0], 0.0, atol=1e-12)
 
 
 def test_target_derivatives_match_finite_differences():
     rng = np.random.default_rng(1)
-    b = quintic_coefficients(*rng.normal(size=(5, 4)), np.zeros(4), 0.4)
+    b = target(*rng.normal(size=(5, 4)), 0.4)
     u = np.linspace(0.01, 0.39, 20)
     h = 1e-6
-    g_p, gd_p, _ = evaluate_target(b, u + h, 0.4)
-    g_m, gd_m, _ = evaluate_target(b, u - h, 0.4)
-    _, gd, gdd = evaluate_target(b, u, 0.4)
+    g_p, gd_p, _ = evaluate(b, u + h, duration=0.4)
+    g_m, gd_m, _ = evaluate(b, u - h, duration=0.4)
+    _, gd, gdd = evaluate(b, u, duration=0.4)
     np.testing.assert_allclose((g_p - g_m) / (2 * h), gd, rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose((gd_p - gd_m) / (2 * h), gdd, rtol=1e-5, atol=1e-5)
 
@@ -104,9 +108,9 @@ def test_without_forcing_the_thesis_form_tracks_its_polynomial_exactly(demo):
     p = p.replace(weights=np.zeros_like(p.weights))
     s = initial_state(p, goal_position=p.goal_position + 0.3, goal_velocity=p.goal_velocity - 1.0)
     r = rollout(p, s, dt=0.002)
-    b = quintic_coefficients(s.start_position, s.velocity, p.start_acceleration, s.goal_position,
-                             s.goal_velocity, np.zeros(7), s.duration)
-    g, gd, _ = evaluate_target(b, r.t, s.duration)
+    b = target(s.start_position, s.velocity, p.start_acceleration, s.goal_position, s.goal_velocity,
+               s.duration)
+    g, gd, _ = evaluate(b, r.t, duration=s.duration)
     # e = y - g obeys a homogeneous ODE from e(0) = e'(0) = 0, so only RK4's O(dt^4) error remains.
     np.testing.assert_allclose(r.position, g, rtol=0, atol=1e-7)
     np.testing.assert_allclose(r.velocity, gd, rtol=0, atol=1e-6)
@@ -197,11 +201,11 @@ def test_replanned_target_is_twice_differentiable_at_the_change(primitive):
     p = primitive
     s = advance(p, initial_state(p), 0.2)
     t = virtual_time(p, s)
-    old = evaluate_target(s.target_coefficients, np.array([t - s.target_start]),
-                          s.target_end - s.target_start)
+    old = evaluate(s.target_coefficients, np.array([t - s.target_start]),
+                   duration=s.target_end - s.target_start)
     s2 = change_goal(p, s, goal_position=p.goal_position - 0.2, goal_velocity=p.goal_velocity + 1.0)
-    new = evaluate_target(s2.target_coefficients, np.array([t - s2.target_start]),
-                          s2.target_end - s2.target_start)
+    new = evaluate(s2.target_coefficients, np.array([t - s2.target_start]),
+                   duration=s2.target_end - s2.target_start)
     for a, b in zip(old, new):
         np.testing.assert_allclose(a, b, atol=1e-9)
 
