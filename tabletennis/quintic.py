@@ -18,7 +18,8 @@ and the primitives' call sites cannot confuse the order; a positional call raise
 Outside [0, T] (the one extrapolation rule, `evaluate` and `Segment.at`): the motion continues with the
 acceleration of the nearer end held constant, e.g. after T
 
-    theta(tau) = p(T) + v(T) d + a(T) d^2 / 2,   theta-dot = v(T) + a(T) d,   theta-ddot = a(T),   d = tau - T,
+    theta = p(T) + v(T) d + a(T) d^2 / 2,   theta-dot = v(T) + a(T) d,   theta-ddot = a(T),
+    d = tau - T,
 
 and likewise from tau = 0 before the start, so position, velocity and acceleration are continuous at
 both ends. A hitting segment (a_f != 0) thus keeps moving through the ball for the one control step

@@ -10,7 +10,8 @@ from typing import Sequence
 
 import numpy as np
 
-from tabletennis.primitives.dmp import DmpPrimitive, change_goal, initial_state, rollout
+from tabletennis.primitives.integration import change_goal, initial_state, rollout
+from tabletennis.primitives.primitive import DmpPrimitive
 
 
 @dataclass(frozen=True)

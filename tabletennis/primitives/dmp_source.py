@@ -1,11 +1,11 @@
 """DmpSource: a LeafSystem that plays a hitting primitive, or a mixture of them, as desired joint states.
 
-A thin adapter around tabletennis.primitives.dmp: the running DMP state (phase z, y, y-dot, y-ddot, the
-start y_0, the goal g_f, g-dot_f and duration tau it is running with, the moving target's polynomial)
-lives in the Context as discrete state and is advanced by a periodic discrete update every
+A thin adapter around tabletennis.primitives.integration: the running DMP state (phase z, y, y-dot,
+y-ddot, the start y_0, the goal g_f, g-dot_f and duration tau it is running with, the moving target's
+polynomial) lives in the Context as discrete state and is advanced by a periodic discrete update every
 `config.time_step` seconds (1 kHz by default). Discrete rather than continuous state because
 (1) the primitive is integrated by the same exact-phase RK4 step as the offline rollouts, so the
-system and `dmp.rollout` give the same numbers; (2) a goal or duration change re-plans the moving
+system and `rollout` give the same numbers; (2) a goal or duration change re-plans the moving
 target, a jump in the polynomial's coefficients that is a discrete event, not an ODE; (3) the
 inverse-dynamics controller downstream samples the reference at a fixed rate like a robot's servo loop.
 
@@ -45,9 +45,9 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
 from tabletennis.errors import DmpError
-from tabletennis.primitives.dmp import (
-    N_STATE_FIXED, DmpPrimitive, DmpState, change_goal, dmp_step, initial_state,
-    stack_primitives, state_from_vector, state_to_vector)
+from tabletennis.primitives.integration import (
+    N_STATE_FIXED, DmpState, change_goal, dmp_step, initial_state, state_from_vector, state_to_vector)
+from tabletennis.primitives.primitive import DmpPrimitive, stack_primitives
 
 
 class DmpSource(LeafSystem):

@@ -40,7 +40,8 @@ import numpy as np
 
 from tabletennis.config import from_dict, to_dict
 from tabletennis.errors import ConfigError, DataFormatError, DmpError
-from tabletennis.primitives.dmp import DmpConfig, DmpPrimitive, Formulation
+from tabletennis.primitives.config import DmpConfig, Formulation
+from tabletennis.primitives.primitive import DmpPrimitive
 
 FORMAT_NAME = "tabletennis.dmp_library"
 FORMAT_VERSION = 1

@@ -9,12 +9,12 @@ import pytest
 from tabletennis.config import from_dict, load_yaml
 from tabletennis.errors import ConfigError, DmpError, TableTennisError
 from tabletennis.primitives.demos import striking_demonstration
-from tabletennis.quintic import evaluate, quintic_coefficients
 from tabletennis.primitives.dmp import (
     AmplitudeScaling, Dmp, DmpConfig, Formulation, Regression, amplitude_scaling,
     basis_activations, basis_centers, basis_widths, canonical_step, change_goal, dmp_step,
-    forcing_term, initial_state, learn_primitive, phase_at_time, rollout, stack_primitives, state_from_vector, state_size, state_to_vector, time_of_phase,
-    virtual_time)
+    forcing_term, initial_state, learn_primitive, phase_at_time, rollout, stack_primitives,
+    state_from_vector, state_size, state_to_vector, time_of_phase, virtual_time)
+from tabletennis.quintic import evaluate, quintic_coefficients
 
 
 @pytest.fixture(scope="module")
