@@ -22,16 +22,20 @@ without pickles and read with allow_pickle=False), holding L >= 1 primitives:
                                                    S may be 0
 
 Basis centres and widths are not stored: they follow from the config. A file that is missing, not an
-.npz, truncated, of another format or version, lacks a key, or has a wrong shape or a non-finite value
-raises DataFormatError naming the file and the problem. Later versions add a key and bump `version`;
-readers refuse versions they do not know.
+.npz, truncated or damaged (every member's CRC-32 is checked), holds a member that is not a .npy array,
+is of another format or version, lacks a key, or has a wrong shape or a non-finite value raises
+DataFormatError naming the file and the problem. Later versions add a key and bump `version`; readers
+refuse versions they do not know.
 """
 
 from __future__ import annotations
 
+import io
 import json
+import lzma
 import os
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -46,6 +50,12 @@ from tabletennis.primitives.primitive import DmpPrimitive
 FORMAT_NAME = "tabletennis.dmp_library"
 FORMAT_VERSION = 1
 _VECTORS = ("start_position", "start_velocity", "start_acceleration", "goal_position", "goal_velocity")
+# What zipfile and numpy's .npy reader raise on a damaged archive: bad headers or CRC (BadZipFile), a
+# compression method, flag or zip version they do not support (NotImplementedError), an "encrypted"
+# flag (RuntimeError), undecodable compressed data (zlib.error, lzma.LZMAError, OSError from bz2),
+# short reads (EOFError) and malformed .npy headers (ValueError).
+_DAMAGED = (zipfile.BadZipFile, NotImplementedError, RuntimeError, zlib.error, lzma.LZMAError, OSError,
+            EOFError, ValueError, KeyError)
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,13 +107,7 @@ def load_library(path: str | Path) -> list[LibraryEntry]:
     path = Path(path)
     if not path.is_file():
         raise DataFormatError(f"{path}: no such primitive library file")
-    try:
-        with np.load(path, allow_pickle=False) as npz:
-            data = {k: npz[k] for k in npz.files}
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as e:
-        raise DataFormatError(f"{path}: not a readable {FORMAT_NAME} .npz archive (truncated or "
-                              f"another kind of file): {e}") from e
-    reader = _Reader(path, data)
+    reader = _Reader(path, _read_arrays(path))
     fmt = reader.text("format")
     if fmt != FORMAT_NAME:
         raise DataFormatError(f"{path}: format is {fmt!r}, expected {FORMAT_NAME!r}")
@@ -129,6 +133,34 @@ def load_primitive(path: str | Path) -> DmpPrimitive:
         raise DataFormatError(f"{path}: holds {len(entries)} primitives, expected one "
                               f"(use load_library)")
     return entries[0].primitive
+
+
+def _read_arrays(path: Path) -> dict[str, np.ndarray]:
+    """The archive's arrays by key (member name without ".npy"), each member read whole (so its CRC-32
+    is checked) and parsed without pickles; DataFormatError naming the file and the problem."""
+    data: dict[str, np.ndarray] = {}
+    try:
+        with zipfile.ZipFile(path) as archive:
+            for info in archive.infolist():
+                name = info.filename
+                if not name.endswith(".npy"):
+                    raise DataFormatError(f"{path}: member {name!r} is not a .npy array (a "
+                                          f"{FORMAT_NAME} archive holds only .npy members)")
+                key = name[:-len(".npy")]
+                if key in data:
+                    raise DataFormatError(f"{path}: member {name!r} appears more than once")
+                payload = archive.read(info)
+                stream = io.BytesIO(payload)
+                data[key] = np.lib.format.read_array(stream, allow_pickle=False)
+                if stream.tell() != len(payload):
+                    raise DataFormatError(f"{path}: member {name!r} has {len(payload) - stream.tell()} "
+                                          f"bytes after its array")
+    except DataFormatError:
+        raise
+    except _DAMAGED as e:
+        raise DataFormatError(f"{path}: not a readable {FORMAT_NAME} .npz archive (truncated, damaged "
+                              f"or another kind of file): {type(e).__name__}: {e}") from e
+    return data
 
 
 class _Reader:

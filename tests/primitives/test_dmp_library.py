@@ -1,5 +1,7 @@
 """Saving and loading learned primitives: round trip, and clear errors for wrong or damaged files."""
 
+import zipfile
+
 import numpy as np
 import pytest
 
@@ -104,3 +106,82 @@ def test_the_format_is_self_describing(tmp_path, primitives):
     arrays = arrays_of(save_primitive(tmp_path / "p.npz", primitives[0]))
     assert str(arrays["format"]) == FORMAT_NAME and int(arrays["version"]) == 1
     assert arrays["p0.weights"].shape == (7, 30)
+
+
+def same_library(a, b) -> bool:
+    """Whether two loaded libraries hold the same entries, number for number."""
+    fields = ("weights", "start_position", "start_velocity", "start_acceleration", "goal_position",
+              "goal_velocity")
+    return len(a) == len(b) and all(
+        x.name == y.name and np.array_equal(x.augmented_state, y.augmented_state)
+        and x.primitive.formulation is y.primitive.formulation and x.primitive.config == y.primitive.config
+        and x.primitive.duration == y.primitive.duration
+        and all(np.array_equal(getattr(x.primitive, f), getattr(y.primitive, f)) for f in fields)
+        for x, y in zip(a, b))
+
+
+@pytest.fixture(scope="module")
+def small_library(tmp_path_factory):
+    """A one-primitive library of 2 joints and 4 basis functions (about 4.6 kB)."""
+    d = striking_demonstration(seed=0, duration=0.2, rate_hz=100)
+    p = learn_primitive(d.t, d.position[:, :2], d.velocity[:, :2], d.acceleration[:, :2],
+                        config=DmpConfig(n_basis=4))
+    return save_library(tmp_path_factory.mktemp("small") / "lib.npz",
+                        [LibraryEntry(p, name="x", augmented_state=np.ones(2))])
+
+
+def test_every_single_byte_flip_loads_the_same_or_raises_data_format_error(tmp_path, small_library):
+    data = small_library.read_bytes()
+    reference = load_library(small_library)
+    rng = np.random.default_rng(0)
+    # Every byte with all its bits flipped, then 400 seeded (position, new value) pairs.
+    flips = [(i, data[i] ^ 0xFF) for i in range(len(data))]
+    flips += [(int(i), int(v)) for i, v in zip(rng.integers(0, len(data), 400), rng.integers(0, 256, 400))
+              if v != data[i]]
+    bad = tmp_path / "flipped.npz"
+    outcomes = {"same": 0, "error": 0}
+    for i, value in flips:
+        damaged = bytearray(data)
+        damaged[i] = value
+        bad.write_bytes(bytes(damaged))
+        try:
+            loaded = load_library(bad)
+        except DataFormatError as e:
+            assert "flipped.npz" in str(e)
+            outcomes["error"] += 1
+            continue
+        assert same_library(loaded, reference), f"byte {i} set to {value} loaded different numbers"
+        outcomes["same"] += 1
+    # Member data is CRC-protected; the flips that load are in fields the reader ignores (timestamps,
+    # version-made-by, attributes).
+    assert outcomes["error"] > 0.5 * len(flips) and outcomes["same"] > 0
+
+
+def _zip_of(path, members):
+    with zipfile.ZipFile(path, "w") as z:
+        for name, payload in members:
+            z.writestr(name, payload)
+    return path
+
+
+def test_archives_with_foreign_duplicate_or_unsupported_members_name_the_problem(tmp_path, primitives):
+    good = save_library(tmp_path / "lib.npz", primitives)
+    with zipfile.ZipFile(good) as z:
+        members = [(i.filename, z.read(i)) for i in z.infolist()]
+    with pytest.raises(DataFormatError, match=r"foreign.npz: member 'notes.txt' is not a \.npy array"):
+        load_library(_zip_of(tmp_path / "foreign.npz", members + [("notes.txt", b"hello")]))
+    with pytest.raises(DataFormatError, match=r"twice.npz: member 'count.npy' appears more than once"):
+        with pytest.warns(UserWarning, match="Duplicate name"):
+            _zip_of(tmp_path / "twice.npz", members + [("count.npy", members[2][1])])
+        load_library(tmp_path / "twice.npz")
+    with pytest.raises(DataFormatError, match=r"tail.npz: member 'count.npy' has 3 bytes after"):
+        load_library(_zip_of(tmp_path / "tail.npz",
+                             [(n, p + b"xyz" if n == "count.npy" else p) for n, p in members]))
+    # A compression method zipfile does not know (the audit's uncaught NotImplementedError).
+    data = bytearray(good.read_bytes())
+    central = data.find(b"PK\x01\x02")              # the first central directory entry
+    data[central + 10:central + 12] = (99).to_bytes(2, "little")   # its compression method
+    with open(tmp_path / "method.npz", "wb") as f:
+        f.write(data)
+    with pytest.raises(DataFormatError, match="method.npz.*NotImplementedError"):
+        load_library(tmp_path / "method.npz")
