@@ -3,20 +3,24 @@ and the hitting primitive's moving target (Eq. 3.8). Pure numpy.
 
 A quintic runs over the local time tau in [0, T] (T = t_f - t_i, the duration); each of its n
 components (joints) k follows theta_k(tau) = sum_l alpha_kl tau^l, l = 0..5 (Eq. 5.1 written in the
-local time, which keeps the matrix M of Eq. 5.4 well conditioned), with position, velocity and
-acceleration given at both ends (Eqs. 5.2-5.3: p_i, v_i, a_i at tau = 0 and p_f, v_f, a_f at tau = T).
-With t_i = 0, Eq. 5.4 gives alpha_0 = p_i, alpha_1 = v_i, alpha_2 = a_i / 2 at once, and its last three
-rows (a 3 x 3 system in alpha_3..5) have the closed-form solution `quintic_coefficients` uses:
+local time tau = t - t_i), with position, velocity and acceleration given at both ends (Eqs. 5.2-5.3:
+p_i, v_i, a_i at tau = 0 and p_f, v_f, a_f at tau = T). In the local time the first three rows of
+Eq. 5.4 give alpha_0 = p_i, alpha_1 = v_i, alpha_2 = a_i / 2 at once, and its last three (a 3 x 3 system
+in alpha_3..5) have the closed-form solution `quintic_coefficients` uses (no matrix is solved):
 
     alpha_3 = (20 dp - (8 v_f + 12 v_i) T - (3 a_i - a_f) T^2) / (2 T^3)
     alpha_4 = (-30 dp + (14 v_f + 16 v_i) T + (3 a_i - 2 a_f) T^2) / (2 T^4)
     alpha_5 = (12 dp - 6 (v_f + v_i) T - (a_i - a_f) T^2) / (2 T^5),        dp = p_f - p_i.
 
 Every boundary value is passed by name and the duration as `duration=` (keyword-only), so the planner's
-and the primitives' call sites cannot confuse the order; a positional call raises TypeError.
+and the primitives' call sites cannot confuse the order; a positional call raises TypeError. (The
+planner's own entry points `Segment.make(t0, t1, q0, qd0, qdd0, q1, qd1, qdd1)` and
+`min_peak_final_acceleration(duration, p_i, v_i, p_f, v_f, a_i=)` keep their positional form, times
+first, as the stage machine calls them.)
 
-Outside [0, T] (the one extrapolation rule, `evaluate` and `Segment.at`): the motion continues with the
-acceleration of the nearer end held constant, e.g. after T
+Outside [0, T] (the one extrapolation rule, `evaluate` and `Segment.at`; `polynomial` is the bare
+polynomial, for sampling inside the span): the motion continues with the acceleration of the nearer
+end held constant, e.g. after T
 
     theta = p(T) + v(T) d + a(T) d^2 / 2,   theta-dot = v(T) + a(T) d,   theta-ddot = a(T),
     d = tau - T,
