@@ -181,8 +181,12 @@ def evaluate(coefficients: np.ndarray, tau, *,
     u = np.clip(tau, 0.0, T)
     p, v, acc = _polynomial_states(alpha, u)
     d = tau - u                                   # 0 inside, < 0 before the start, > 0 after the end
-    if d.any():
+    n_outside = np.count_nonzero(d)
+    if 4 * n_outside >= d.size:                   # many samples outside: all rows at once (d = 0 inside)
         p, v, acc = _continued(p, v, acc, d[..., None])
+    elif n_outside:                               # a few (a rollout's last stage an ulp past T): those
+        i = np.nonzero(d)
+        p[i], v[i], _ = _continued(p[i], v[i], acc[i], d[i][..., None])
     return p, v, acc
 
 

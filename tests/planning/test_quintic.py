@@ -87,6 +87,14 @@ def test_outside_the_span_the_nearer_ends_acceleration_is_held():
         np.testing.assert_allclose(np.array(got), np.array(expected), rtol=1e-9, atol=1e-9)
         got = evaluate(alpha, np.array([tau, tau]), duration=T)     # the array path: the same rule
         np.testing.assert_allclose(np.array(got)[:, 1], np.array(expected), rtol=1e-9, atol=1e-9)
+    # Samples inside and outside in one array (2 of 9 outside), and a 2-D array of times: the same
+    # numbers as one at a time.
+    mixed = np.array([-0.05, 0.0, 0.1, T, T + 0.07, 0.2, 0.25, 0.29, 0.15])
+    one_by_one = np.array([evaluate(alpha, float(x), duration=T) for x in mixed]).transpose(1, 0, 2)
+    np.testing.assert_allclose(np.array(evaluate(alpha, mixed, duration=T)), one_by_one,
+                               rtol=1e-12, atol=1e-12)
+    grid = np.array(evaluate(alpha, mixed[:8].reshape(2, 4), duration=T))
+    np.testing.assert_allclose(grid.reshape(3, 8, 4), one_by_one[:, :8], rtol=1e-12, atol=1e-12)
     # Position, velocity and acceleration are continuous across both ends.
     for edge in (0.0, T):
         inside = np.array(evaluate(alpha, np.array([edge - 1e-9, edge + 1e-9]), duration=T))
