@@ -40,3 +40,12 @@ class RacketSpeedError(TableTennisError):
 
 class ScoringError(TableTennisError, ValueError):
     """A point was awarded to a game that is already over, or to no valid player (strategy/)."""
+
+
+class DmpError(TableTennisError, ValueError):
+    """Bad input to a DMP function: a wrong shape, a non-finite value, a too-short demonstration, a
+    non-positive duration."""
+
+
+class TrajectoryError(TableTennisError, ValueError):
+    """Bad boundary conditions, duration or times of a fifth-order trajectory (tabletennis.quintic)."""

@@ -19,14 +19,7 @@ REFERENCE = "docs/reference-data.md"
 
 #: Being edited on another branch right now (the DMP and quintic work); they keep their old
 #: citations until that branch is merged, after which the lead removes this exclusion.
-FILES_EDITED_ON_ANOTHER_BRANCH = (
-    "tabletennis/primitives/*",
-    "tabletennis/quintic.py",
-    "tabletennis/planning/quintic.py",
-    "tests/primitives/*",
-    "tests/planning/test_quintic.py",
-    "benchmarks/dmp_*",
-)
+FILES_EDITED_ON_ANOTHER_BRANCH: tuple[str, ...] = ()   # none: every file is checked
 
 # Written so that this file does not match itself.
 _OUT_OF_REPO = re.compile(r"wam\.md|drake-note[s]|\bthe\s+brief\b", re.IGNORECASE)

@@ -53,8 +53,8 @@ from tabletennis.planning.config import StageMachineConfig
 from tabletennis.planning.limits import Feasibility
 from tabletennis.planning.planner import (PLANNED_HIT_SIZE, PlannedHit, Refusal,
                                           first_acceptable)
-from tabletennis.planning.quintic import Segment, evaluate, min_peak_final_acceleration
 from tabletennis.planning.strokes import READY, STROKES, stroke_for
+from tabletennis.quintic import Segment, min_peak_final_acceleration
 
 _EPS = 1e-9   # s: comparisons of times tolerate rounding (1.5 - 1.15 > 0.35 in floats)
 

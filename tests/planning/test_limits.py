@@ -9,7 +9,7 @@ import pytest
 from tabletennis.frames import SceneConfig
 from tabletennis.planning.ik import HittingIK, IKConfig
 from tabletennis.planning.limits import Feasibility, FeasibilityConfig
-from tabletennis.planning.quintic import Segment
+from tabletennis.quintic import Segment
 from tabletennis.planning.strokes import READY, STROKES, StrokeKind
 from tabletennis.world.actuators import available_torque
 
