@@ -195,19 +195,23 @@ def peak_acceleration(coefficients: np.ndarray, *, duration: float) -> np.ndarra
     where the jerk 6 a3 + 24 a4 tau + 60 a5 tau^2 vanishes. coefficients: (6, n) or (6,)."""
     T = _checked_duration(duration)
     alpha = np.atleast_2d(np.asarray(coefficients, dtype=float).T).T
-    taus = [np.zeros(alpha.shape[1]), np.full(alpha.shape[1], T)]
-    A, B, C = 60 * alpha[5], 24 * alpha[4], 6 * alpha[3]
+    return _peak_abs_acceleration(alpha, T)
+
+
+def _peak_abs_acceleration(alpha: np.ndarray, T: float) -> np.ndarray:
+    """peak_acceleration without the checks (alpha (6, n), T > 0): the hot path of the search."""
+    a2, a3, a4, a5 = 2.0 * alpha[2], 6.0 * alpha[3], 12.0 * alpha[4], 20.0 * alpha[5]
+    A, B, C = 3.0 * a5, 2.0 * a4, a3               # jerk = A tau^2 + B tau + C
     with np.errstate(divide="ignore", invalid="ignore"):
-        disc = np.sqrt(np.maximum(B * B - 4 * A * C, 0.0))
-        lin = np.where(np.abs(B) > 0, -C / B, 0.0)
-        r1 = np.where(np.abs(A) > 1e-12, (-B + disc) / (2 * A), lin)
-        r2 = np.where(np.abs(A) > 1e-12, (-B - disc) / (2 * A), lin)
-    taus += [np.clip(np.nan_to_num(r), 0.0, T) for r in (r1, r2)]
-    peaks = []
-    for tau in taus:
-        acc = 2 * alpha[2] + tau * (6 * alpha[3] + tau * (12 * alpha[4] + tau * 20 * alpha[5]))
-        peaks.append(np.abs(acc))
-    return np.max(peaks, axis=0)
+        disc = np.sqrt(np.maximum(B * B - 4.0 * A * C, 0.0))
+        quad = np.abs(A) > 1e-12
+        lin = np.where(B != 0.0, -C / B, 0.0)
+        r1 = np.where(quad, (-B + disc) / (2.0 * A), lin)
+        r2 = np.where(quad, (-B - disc) / (2.0 * A), lin)
+    taus = np.stack([np.zeros_like(a2), np.full_like(a2, T), r1, r2])
+    taus = np.clip(np.where(np.isfinite(taus), taus, 0.0), 0.0, T)
+    acc = a2 + taus * (a3 + taus * (a4 + taus * a5))
+    return np.max(np.abs(acc), axis=0)
 
 
 def thesis_final_acceleration(*, duration: float, p_i, v_i, p_f, v_f) -> np.ndarray:
@@ -225,27 +229,36 @@ def min_peak_final_acceleration(duration: float, p_i, v_i, p_f, v_f, a_i=0.0) ->
 
     The acceleration-minimising polynomial of Appendix A: the quintic is affine in a_f, so its peak
     |acceleration| is convex in a_f; the minimum lies in |a_f| <= peak(a_f = 0) (the end acceleration
-    is a_f itself) and is found there by bounded Brent per component. Never worse than a_f = 0, and
-    equal to Eq. 5.9 where that formula is exact.
+    is a_f itself) and is found there by golden-section search, all components at once (about 30
+    exact peak evaluations, to 1e-6 of that bound). Never worse than a_f = 0, and equal to Eq. 5.9
+    where that formula is exact.
     """
-    from scipy.optimize import minimize_scalar
-
     T = _checked_duration(duration)
     p_i, v_i, p_f, v_f, a_i = _boundary_values(p_i=p_i, v_i=v_i, p_f=p_f, v_f=v_f, a_i=a_i)
     base = quintic_coefficients(duration=T, p_i=p_i, v_i=v_i, a_i=a_i, p_f=p_f, v_f=v_f, a_f=0.0)
     unit = quintic_coefficients(duration=T, p_i=0.0, v_i=0.0, a_i=0.0, p_f=0.0, v_f=0.0,
-                                a_f=1.0)[:, 0]
-    out = np.zeros(p_i.shape)
-    for k in range(p_i.size):
-        def peak(a, k=k):
-            return float(peak_acceleration((base[:, k] + a * unit)[:, None], duration=T)[0])
-        bound = peak(0.0)
-        if bound == 0.0:
-            continue
-        res = minimize_scalar(peak, bounds=(-bound, bound), method="bounded",
-                              options={"xatol": 1e-6 * bound})
-        out[k] = res.x if res.fun <= bound else 0.0
-    return out
+                                a_f=1.0)[:, :1]
+
+    def peak(a):
+        return _peak_abs_acceleration(base + a[None, :] * unit, T)
+
+    bound = peak(np.zeros(base.shape[1]))
+    lo, hi = -bound, bound.copy()
+    c, d = hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo)
+    fc, fd = peak(c), peak(d)
+    while np.any(hi - lo > 1e-6 * bound):
+        left = fc < fd                               # the minimum lies in [lo, d]
+        hi = np.where(left, d, hi)
+        lo = np.where(left, lo, c)
+        x = np.where(left, hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo))
+        fx = peak(x)
+        c, d, fc, fd = (np.where(left, x, d), np.where(left, c, x),
+                        np.where(left, fx, fd), np.where(left, fc, fx))
+    a_f = 0.5 * (lo + hi)
+    return np.where((bound > 0.0) & (peak(a_f) <= bound), a_f, 0.0)
+
+
+_GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
 
 
 @dataclass(frozen=True)
@@ -289,3 +302,42 @@ class Segment:
     def end(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The state (n,) at t1."""
         return _polynomial_state(self.alpha, self.t1 - self.t0)
+
+
+@dataclass(frozen=True)
+class Segments:
+    """Quintic segments run one after another (each from the previous one's t1; the last's rule
+    beyond its end): the Segment interface (t0, t1, at, end) over their whole span."""
+
+    parts: tuple[Segment, ...]
+
+    def __post_init__(self) -> None:
+        if not self.parts:
+            raise TrajectoryError("Segments needs at least one segment")
+        for a, b in zip(self.parts, self.parts[1:]):
+            if abs(a.t1 - b.t0) > 1e-9:
+                raise TrajectoryError(f"segments must follow each other: one ends at t = {a.t1!r} "
+                                      f"s, the next starts at {b.t0!r} s")
+
+    def __deepcopy__(self, memo) -> "Segments":
+        return self
+
+    @property
+    def t0(self) -> float:
+        return self.parts[0].t0
+
+    @property
+    def t1(self) -> float:
+        return self.parts[-1].t1
+
+    def part_at(self, t: float) -> Segment:
+        for seg in self.parts[:-1]:
+            if t < seg.t1:
+                return seg
+        return self.parts[-1]
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.part_at(t).at(t)
+
+    def end(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.parts[-1].end()

@@ -17,9 +17,8 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 REFERENCE = "docs/reference-data.md"
 
-#: Being edited on another branch right now (the DMP and quintic work); they keep their old
-#: citations until that branch is merged, after which the lead removes this exclusion.
-FILES_EDITED_ON_ANOTHER_BRANCH: tuple[str, ...] = ()   # none: every file is checked
+#: Files left out of the citation check (none: every tracked file is checked).
+FILES_EDITED_ON_ANOTHER_BRANCH: tuple[str, ...] = ()
 
 # Written so that this file does not match itself.
 _OUT_OF_REPO = re.compile(r"wam\.md|drake-note[s]|\bthe\s+brief\b", re.IGNORECASE)
