@@ -33,7 +33,7 @@ from tabletennis.world.config import ImpactMode
 from tabletennis.world.launcher import ServeMode
 from tabletennis.world.replay import ReplayConfig
 
-PLAYERS = ("biomimetic",)
+PLAYERS = ("biomimetic", "adaptive")
 DEFAULT_RECORDED = 3
 
 

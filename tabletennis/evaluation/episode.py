@@ -44,13 +44,14 @@ from tabletennis.perception.predictor import PredictionStatus
 from tabletennis.planning.oracle import predict_crossing
 from tabletennis.planning.planner import PLANNED_HIT_LAYOUT
 from tabletennis.planning.stage_machine import Stage
+from tabletennis.players.adaptive import add_adaptive_player
 from tabletennis.players.biomimetic import add_biomimetic_player
 from tabletennis.scenario import Scenario
 from tabletennis.world.launcher import Launcher
 from tabletennis.world.world import World
 
 #: Players an episode can field, by the name the command line uses.
-PLAYERS = ("biomimetic",)
+PLAYERS = {"biomimetic": add_biomimetic_player, "adaptive": add_adaptive_player}
 
 
 @dataclass(frozen=True)
@@ -80,12 +81,12 @@ class Session:
                  episode: EpisodeConfig | None = None, strategy=None, meshcat=None,
                  publish_period: float = 1.0 / 60.0):
         if player not in PLAYERS:
-            raise ConfigError(f"unknown player {player!r}; players are {list(PLAYERS)}")
+            raise ConfigError(f"unknown player {player!r}; players are {sorted(PLAYERS)}")
         self.scenario = scenario
         self.episode = episode or EpisodeConfig()
         self.world = world = World(scenario.world, meshcat=meshcat, publish_period=publish_period)
         b = world.builder
-        self.player = add_biomimetic_player(b, world, scenario, strategy=strategy)
+        self.player = PLAYERS[player](b, world, scenario, strategy=strategy)
         sm = self.player.stage_machine
         h = world.ball_readout_step or 2e-3
         self.log_period = h
@@ -95,9 +96,10 @@ class Session:
             "ball": LogVectorOutput(world.ball_state_output, b, publish_period=h),
             "stage": LogVectorOutput(sm.stage_output, b, publish_period=h),
             "plan": LogVectorOutput(sm.planned_hit_output, b, publish_period=h),
-            "status": LogVectorOutput(self.player.perception.predictor.GetOutputPort("status"), b,
-                                      publish_period=h),
         }
+        if self.player.perception.predictor is not None:
+            self._logs["status"] = LogVectorOutput(
+                self.player.perception.predictor.GetOutputPort("status"), b, publish_period=h)
         world.finalize(self.player.waiting_posture)
         self.launcher = Launcher(scenario.launcher, model=world.ball_model)
         self.limits = world.arm_limits
@@ -159,6 +161,8 @@ class Session:
         _, stage = self._log("stage")
         if stage.size and np.any(stage[0] != float(Stage.AWAITING)):
             return None
+        if "status" not in self._logs:
+            return "no stroke started for the ball"
         _, status = self._log("status")
         codes = [PredictionStatus(int(c)) for c in status[0]] if status.size else []
         seen = [c for c in codes if c not in (PredictionStatus.OK, PredictionStatus.NO_TRACK)]

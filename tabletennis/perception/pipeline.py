@@ -7,6 +7,7 @@
 
     world.ball_state_output -> VisionSystem -> BallEstimator -> HittingPlanePredictor   (noisy)
     world.ball_state_output -> TrueBallState -------------> HittingPlanePredictor      (true)
+                                               (either) -> BallPathPredictor (path=True)
 
 Each block runs at the camera rate, the filter `estimator.delay` after the frame and the predictor
 `predictor.delay` after the filter (config.py). The filter and the predictor fly the world's ball
@@ -23,6 +24,7 @@ from pydrake.systems.framework import DiagramBuilder
 from tabletennis.frames import HittingPlaneConfig
 from tabletennis.perception.config import PerceptionConfig, PerceptionSource
 from tabletennis.perception.estimator import BallEstimator
+from tabletennis.perception.path_predictor import BallPathPredictor
 from tabletennis.perception.predictor import HittingPlanePredictor
 from tabletennis.perception.true_state import TrueBallState
 from tabletennis.perception.vision import VisionSystem
@@ -30,44 +32,61 @@ from tabletennis.perception.vision import VisionSystem
 
 @dataclass
 class Perception:
-    """The blocks `add_perception` added (their ports are the chain's interface); vision and
-    estimator are None with the true state (true_state None with the camera)."""
+    """The blocks `add_perception` added (their ports are the chain's interface): `estimate` is the
+    block whose x_hat / has_track / t_estimate / track_id outputs the predictors read (the estimator,
+    or the true state); vision and estimator are None with the true state; predictor None without a
+    hitting plane, path None unless asked for."""
 
-    predictor: HittingPlanePredictor
+    estimate: object
+    predictor: HittingPlanePredictor | None = None
+    path: BallPathPredictor | None = None
     vision: VisionSystem | None = None
     estimator: BallEstimator | None = None
     true_state: TrueBallState | None = None
 
 
+_ESTIMATE_PORTS = ("x_hat", "has_track", "t_estimate", "track_id")
+
+
 def add_perception(builder: DiagramBuilder, world, config: PerceptionConfig, *,
-                   plane: HittingPlaneConfig) -> Perception:
+                   plane: HittingPlaneConfig | None, path: bool = False) -> Perception:
     """Adds and connects the chain to `world` (a tabletennis.world.World, not yet finalized);
-    config.source chooses the camera and filter or the true state."""
+    config.source chooses the camera and filter or the true state. plane: the hitting plane of a
+    HittingPlanePredictor (None: none); path: also a BallPathPredictor (the whole predicted flight)."""
     if config.source is PerceptionSource.TRUE:
         true_state = builder.AddSystem(TrueBallState(config.vision, config.estimator,
                                                      source_step=world.ball_readout_step))
         true_state.set_name("true_ball_state")
+        builder.Connect(world.ball_state_output, true_state.GetInputPort("ball_state"))
+        chain = Perception(true_state, true_state=true_state)
+    else:
+        chain = _add_camera_and_filter(builder, world, config)
+    if plane is not None:
         predictor = builder.AddSystem(HittingPlanePredictor(
             config.predictor, model=world.ball_model, plane=plane,
             offset=config.vision.offset + config.estimator.delay))
         predictor.set_name("hitting_plane_predictor")
-        builder.Connect(world.ball_state_output, true_state.GetInputPort("ball_state"))
-        for name in ("x_hat", "has_track", "t_estimate", "track_id"):
-            builder.Connect(true_state.GetOutputPort(name), predictor.GetInputPort(name))
-        return Perception(predictor, true_state=true_state)
+        for name in _ESTIMATE_PORTS:
+            builder.Connect(chain.estimate.GetOutputPort(name), predictor.GetInputPort(name))
+        chain.predictor = predictor
+    if path:
+        path_predictor = builder.AddSystem(BallPathPredictor(config.predictor,
+                                                             model=world.ball_model))
+        path_predictor.set_name("ball_path_predictor")
+        for name in _ESTIMATE_PORTS:
+            builder.Connect(chain.estimate.GetOutputPort(name), path_predictor.GetInputPort(name))
+        chain.path = path_predictor
+    return chain
+
+
+def _add_camera_and_filter(builder: DiagramBuilder, world, config: PerceptionConfig) -> Perception:
     vision = builder.AddSystem(VisionSystem(config.vision, source_step=world.ball_readout_step))
     vision.set_name("vision")
     t0 = config.vision.offset
     estimator = builder.AddSystem(BallEstimator(config.estimator, model=world.ball_model,
                                                 offset=t0))
     estimator.set_name("ball_estimator")
-    predictor = builder.AddSystem(HittingPlanePredictor(
-        config.predictor, model=world.ball_model, plane=plane,
-        offset=t0 + config.estimator.delay))
-    predictor.set_name("hitting_plane_predictor")
     builder.Connect(world.ball_state_output, vision.GetInputPort("ball_state"))
     for name in ("p_WBall_measured", "t_measured", "measurement_valid"):
         builder.Connect(vision.GetOutputPort(name), estimator.GetInputPort(name))
-    for name in ("x_hat", "has_track", "t_estimate", "track_id"):
-        builder.Connect(estimator.GetOutputPort(name), predictor.GetInputPort(name))
-    return Perception(predictor, vision=vision, estimator=estimator)
+    return Perception(estimator, vision=vision, estimator=estimator)

@@ -6,6 +6,7 @@
       ik         IKConfig             the comfort-posture IK (ik.py)
       strategy   StrategyConfig       where returns are aimed (strategy.py)
       stages     StageMachineConfig   the four stages' timing and re-planning (stage_machine.py)
+      adaptive   AdaptiveConfig       where the adaptive player may meet the ball (adaptive.py)
       target_attempts                 strategy draws tried for one ball before it is refused
 """
 
@@ -82,6 +83,47 @@ class StageMachineConfig:
 
 
 @dataclass(frozen=True)
+class AdaptiveConfig:
+    """Where and when the adaptive player may meet the ball. Lengths m (world frame), times s.
+
+    y_range, x_range: the region of the ball's centre at the hit (behind and around the robot's end
+        of the table: the reachable region of the WAM's workspace, y -0.6 .. 0.1);
+    z_clearance: the ball's centre at least this far above the table's top at the hit;
+    z_max: and at most this high (world z);
+    min_lead: the earliest hit after now;
+    coarse_step, fine_step: the search's spacing of candidate hitting times;
+    follow_through: after the hit the arm's motion goes on for this long at its hitting velocity
+        (decelerated to rest, time-scaled), the stroke's finish;
+    stroke_duration: the stroke from rest to the hit (the thesis's hitting stage, 0.25-0.35 s);
+        before it the arm approaches the stroke's start posture and waits there at rest;
+    min_approach: with less time than this before the stroke, the stroke starts from where the arm
+        is (one quintic to the hit).
+    """
+
+    y_range: tuple[float, float] = (-0.6, 0.1)
+    x_range: tuple[float, float] = (-0.95, 0.95)
+    z_clearance: float = 0.06
+    z_max: float = -0.1
+    min_lead: float = 0.12
+    coarse_step: float = 0.04
+    fine_step: float = 0.01
+    follow_through: float = 0.12
+    stroke_duration: float = 0.3
+    min_approach: float = 0.1
+
+    def __post_init__(self) -> None:
+        require_positive("AdaptiveConfig", min_lead=self.min_lead, coarse_step=self.coarse_step,
+                         fine_step=self.fine_step, follow_through=self.follow_through,
+                         z_clearance=self.z_clearance, stroke_duration=self.stroke_duration,
+                         min_approach=self.min_approach)
+        for name in ("y_range", "x_range"):
+            lo, hi = getattr(self, name)
+            if not lo < hi:
+                raise ConfigError(f"AdaptiveConfig.{name} must be (min, max) with min < max, got "
+                                  f"{(lo, hi)!r}")
+
+
+@dataclass(frozen=True)
 class PlannerConfig:
     """Everything the biomimetic planner plans with (module docstring)."""
 
@@ -90,6 +132,7 @@ class PlannerConfig:
     ik: IKConfig = field(default_factory=IKConfig)
     strategy: StrategyConfig = field(default_factory=StrategyConfig)
     stages: StageMachineConfig = field(default_factory=StageMachineConfig)
+    adaptive: AdaptiveConfig = field(default_factory=AdaptiveConfig)
     # If the strategy's target cannot be played, up to target_attempts - 1 fresh draws for the same
     # ball are tried before it is refused (a player aims elsewhere rather than let a ball go).
     target_attempts: int = 3

@@ -185,11 +185,12 @@ class HittingIK:
 
     # The solve ----------------------------------------------------------------------------------
     def solve(self, p_WHit, n_WRacket, q_comfort, q_guess=None,
-              v_WRacket=None) -> IKResult:
+              v_WRacket=None, weights=None) -> IKResult:
         """Comfort-posture IK for the blade centre at p_WHit with normal n_WRacket.
 
         q_guess: warm start (the previous solution); the comfort posture when None.
         v_WRacket: when given, the hit's joint velocities are computed and checked too.
+        weights: the comfort cost's per-joint weights for this solve (IKConfig.weights if None).
         """
         p = np.asarray(p_WHit, dtype=float)
         n = np.asarray(n_WRacket, dtype=float)
@@ -205,7 +206,7 @@ class HittingIK:
         self._normal = self._ik.AddAngleBetweenVectorsConstraint(
             self.arm.racket_frame, np.array([0.0, 0.0, 1.0]), self.plant.world_frame(), n, 0.0,
             self.config.normal_tolerance)
-        W = self.W
+        W = self.W if weights is None else np.diag(np.asarray(weights, dtype=float))
         self._cost.evaluator().UpdateCoefficients(2 * W, -2 * W @ q_com, float(q_com @ W @ q_com))
         guess = q_com if q_guess is None else np.asarray(q_guess, dtype=float)
         result = self._solver.Solve(self._prog, np.clip(guess, self.q_lo, self.q_hi), None)
@@ -214,12 +215,13 @@ class HittingIK:
             return IKResult(False, q, f"SNOPT failed: {result.get_solution_result()}")
         return self.check(q, p, n, v_WRacket)
 
-    def solve_from(self, p_WHit, n_WRacket, q_comfort, guesses, v_WRacket=None) -> IKResult:
+    def solve_from(self, p_WHit, n_WRacket, q_comfort, guesses, v_WRacket=None,
+                   weights=None) -> IKResult:
         """`solve` from each guess in turn until one succeeds (SNOPT is a local solver: a posture
         that one start misses another often finds). Returns the first success or the last failure."""
         result = None
         for guess in guesses:
-            result = self.solve(p_WHit, n_WRacket, q_comfort, guess, v_WRacket)
+            result = self.solve(p_WHit, n_WRacket, q_comfort, guess, v_WRacket, weights)
             if result.success:
                 return result
         if result is None:

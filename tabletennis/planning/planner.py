@@ -170,16 +170,21 @@ class HitPlanner:
                           f"x {self.plane.x_range}, z {self.plane.z_range}")
             return
         for attempt in range(self.target_attempts):
-            yield self._plan_for(self.strategy.choose(ball_index, attempt), t_hit, p, v,
-                                 ball_index, q_guess)
+            yield self.plan_for(self.strategy.choose(ball_index, attempt), t_hit, p, v,
+                                ball_index, q_guess)
 
     def plan(self, t_hit: float, p_WHit, v_WHit, ball_index: int,
              q_guess=None) -> PlannedHit | Refusal:
         """The first strategy draw that can be played, or why none can."""
         return first_acceptable(self.candidates(t_hit, p_WHit, v_WHit, ball_index, q_guess))
 
-    def _plan_for(self, target: Target, t_hit: float, p: np.ndarray, v: np.ndarray,
-                  ball_index: int, q_guess) -> PlannedHit | Refusal:
+    def plan_for(self, target: Target, t_hit: float, p: np.ndarray, v: np.ndarray,
+                 ball_index: int, q_guess=None, comfort=None,
+                 weights=None) -> PlannedHit | Refusal:
+        """The hit of one target for the ball at p with velocity v at t_hit (no hitting-plane
+        check: a player that chooses its own hitting point calls this). comfort: the posture the
+        IK's cost pulls towards (the stroke's comfort posture if None; the adaptive player passes
+        where the arm is, for the least motion to the hit); weights: the IK cost's weights then."""
         try:
             sol = solve_hit(p, v, target, self.model, self.hit_config)
         except NoHitSolution as e:
@@ -189,8 +194,9 @@ class HitPlanner:
         # touches the blade's face as its centre reaches x_hp (at t_hit).
         p_WRacket = p - self.contact_distance * sol.n_WRacket
         guesses = ([] if q_guess is None else [q_guess]) + restart_guesses(stroke.kind)
-        r = self.ik.solve_from(p_WRacket, sol.n_WRacket, stroke.comfort, guesses,
-                               v_WRacket=sol.v_WRacket)
+        comfort = stroke.comfort if comfort is None else np.asarray(comfort, dtype=float)
+        r = self.ik.solve_from(p_WRacket, sol.n_WRacket, comfort, guesses,
+                               v_WRacket=sol.v_WRacket, weights=weights)
         if not r.success:
             return Refusal(f"IK refused: {r.reason}")
         return PlannedHit(float(t_hit), p.copy(), v.copy(), r.q.copy(), r.qd.copy(),

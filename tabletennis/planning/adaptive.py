@@ -1,0 +1,282 @@
+"""The adaptive player's stage machine: it chooses where and when to meet the ball along its predicted
+path, and moves towards it from the first prediction on.
+
+The thesis's player meets every ball on one virtual hitting plane, with a backswing and a hitting stage
+of fixed timing (stage_machine.py). On the WAM's real limits that fixed geometry and timing cap what it
+can return: a serve crossing the plane too high, too low or too far to the side, or too soon for the
+arm, is refused although the arm could have met it earlier or later on its path. Koç, Maeda and Peters
+("Online optimal trajectory generation for robot table tennis", RAS 2018) let the WAM choose the hitting
+time online. This player does so by search:
+
+  * candidate hitting times along the predicted path (perception/path_predictor.py), every
+    `AdaptiveConfig.coarse_step` from `min_lead` after now, where the ball has bounced on the robot's
+    half and lies in the reachable region (`y_range`, `x_range`, above the table by `z_clearance`,
+    below `z_max`);
+  * at each: the hit for the strategy's target (HitPlanner: the hitting-point solve and the
+    comfort-posture IK, no hitting plane), and the one quintic from the arm's present desired state
+    to that hitting state at that time (final acceleration by the thesis's Eq. 5.9, sign corrected);
+  * the cost of a candidate is the largest share of a limit its quintic uses (planning/limits.py:
+    speed, torque against the motors' envelope, positions; the racket and links kept clear of the
+    table); the feasible candidate of least cost is refined at `fine_step` around it;
+  * while the ball flies, each new prediction re-plans the same hitting time (and its neighbours
+    if that fails), up to `replan_cutoff` before the impact; after the hit the arm follows through
+    and comes to rest, time-scaled, then returns to its waiting posture.
+
+Stages: AWAITING until a plan exists, HITTING from then until the planned impact (the approach and the
+stroke are one quintic), FINISHING, AWAITING. A ball for which no candidate is feasible is refused with
+the best candidate's reason.
+
+Input ports: path (abstract, a PredictedPath or None), arm_state (14). Output ports: as StageMachine's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+
+from tabletennis.errors import ConfigError
+from tabletennis.planning.config import AdaptiveConfig, StageMachineConfig
+from tabletennis.planning.planner import PlannedHit, Refusal
+from tabletennis.planning.stage_machine import Plan, Stage, StageMachine
+from tabletennis.planning.strokes import READY
+from tabletennis.quintic import Segment, Segments, thesis_final_acceleration
+
+
+@dataclass(frozen=True)
+class _Choice:
+    cost: float
+    hit: PlannedHit | None
+    segment: Segment | None
+    reason: str
+
+
+class AdaptiveStageMachine(StageMachine):
+    """The adaptive player's stages (module docstring)."""
+
+    def __init__(self, planner, config: StageMachineConfig, adaptive: AdaptiveConfig, rest=READY):
+        super().__init__(planner, config, rest=rest)
+        if not isinstance(adaptive, AdaptiveConfig):
+            raise ConfigError(f"AdaptiveStageMachine needs an AdaptiveConfig, got {adaptive!r}")
+        self.adaptive = adaptive
+        self.scene = planner.model.scene
+        # The IK's weights towards where the arm is: each joint's travel time, 1 / v_max^2.
+        self._travel_weights = 1.0 / self.limits.v_max ** 2
+        self.path_input = self.DeclareAbstractInputPort("path", AbstractValue.Make(None))
+
+    # Reading the inputs -----------------------------------------------------------------------------
+    def _update(self, context, state) -> None:
+        t = context.get_time()
+        stage, plan = self.stage(context), self.plan(context)
+        path = self.path_input.Eval(context) if self.path_input.HasValue(context) else None
+        new_stage, new_plan = self.step(t, stage, plan, path)
+        state.get_mutable_abstract_state(self._stage_index).set_value(new_stage)
+        state.get_mutable_abstract_state(self._plan_index).set_value(new_plan)
+
+    # The transition logic ---------------------------------------------------------------------------
+    def step(self, t: float, stage: Stage, plan: Plan, path) -> tuple[Stage, Plan]:
+        c = self.config
+        q, qd, qdd = plan.segment.at(t)
+        key = None if path is None else (path.track_id, path.t_estimate)
+        if stage is Stage.AWAITING:
+            if path is None or path.track_id == plan.refused_t_hit or key == plan.failed_replan:
+                return stage, plan
+            ball_index = plan.ball_index + 1
+            best = self.choose(t, q, qd, qdd, path, ball_index)
+            if best.hit is None:
+                # Not tried again for this track (refused_t_hit holds the track here).
+                plan = self._refuse(t, replace(plan, ball_index=ball_index), path.track_id,
+                                    best.reason, stage)
+                return Stage.AWAITING, replace(plan, failed_replan=key)
+            return Stage.HITTING, replace(plan, segment=best.segment, t_stage_start=t,
+                                          hit=best.hit, ball_index=ball_index, last_reason="",
+                                          failed_replan=key)
+        if stage is Stage.HITTING:
+            hit = plan.hit
+            if t >= plan.segment.t1 - 1e-9:
+                q1, qd1, qdd1 = plan.segment.end()
+                t0 = plan.segment.t1
+                return Stage.FINISHING, replace(plan, segment=self._finish(t0, q1, qd1, qdd1),
+                                                t_stage_start=t0)
+            inside = (path is not None
+                      and path.path.t_start <= hit.t_hit <= path.path.t_end)
+            if (path is not None and key != plan.failed_replan and hit.t_hit - t > c.replan_cutoff
+                    and (not inside or self._moved(path, hit))):
+                # The same hitting time while the path still holds it, else a fresh search.
+                best = self.choose(t, q, qd, qdd, path, hit.ball_index,
+                                   around=hit.t_hit if inside else None, q_guess=hit.q_hit)
+                if best.hit is None:
+                    return stage, replace(plan, failed_replan=key,
+                                          last_reason=f"re-plan kept the old plan: {best.reason}")
+                return stage, replace(plan, segment=best.segment, hit=best.hit,
+                                      replans=plan.replans + 1, failed_replan=key)
+            return stage, plan
+        if stage is Stage.FINISHING and t >= plan.segment.t1 - 1e-9:
+            return Stage.AWAITING, self._to_rest(t, replace(plan, hit=None), "")
+        return stage, plan
+
+    def _finish(self, t0: float, q1, qd1, qdd1) -> Segment:
+        """The follow-through: on along the hitting velocity (AdaptiveConfig.follow_through, less if
+        that does not fit inside the limits) and to rest, time-scaled to be feasible. It starts from
+        the hit's position and velocity with no acceleration: the stroke's final acceleration
+        (Eq. 5.9's, chosen for the stroke's own peak) carried into a slower stop would swing the arm
+        far past the hit."""
+        ft = self.adaptive.follow_through
+        seg = None
+        for f in (ft, 0.5 * ft, 0.0):
+            finish = np.clip(q1 + f * qd1, self.limits.q_lo, self.limits.q_hi)
+            seg, why = self._fit_rest(t0, q1, qd1, 0.0, finish, 2.0 * max(f, 0.5 * ft))
+            if not why:
+                return seg
+        return seg
+
+    def _moved(self, path, hit: PlannedHit) -> bool:
+        """Whether the prediction of the ball at the planned hitting time moved from the plan's by
+        more than the re-planning thresholds (StageMachineConfig.replan_position, _velocity)."""
+        p, v = path.path.sample([hit.t_hit])
+        c = self.config
+        return bool(np.max(np.abs(p[0] - hit.p_WHit)) > c.replan_position
+                    or np.max(np.abs(v[0] - hit.v_WHit)) > c.replan_velocity)
+
+    # Choosing the hit -------------------------------------------------------------------------------
+    def candidate_times(self, t: float, path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Candidate hitting times (N,) with the ball's positions and velocities there (N, 3): after
+        its bounce on the robot's half, in the reachable region (AdaptiveConfig)."""
+        a = self.adaptive
+        fp = path.path
+        start = max(t + a.min_lead, fp.t_start)
+        if np.isfinite(path.t_bounce):
+            start = max(start, path.t_bounce + 1e-3)
+        elif not fp.pieces[0][1][0][1] >= self.scene.y_net:
+            # No bounce ahead and not yet over the robot's half: it will not bounce there (a
+            # ball is played only after its bounce).
+            return np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
+        if start >= fp.t_end:
+            return np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
+        times = np.arange(start, fp.t_end, a.fine_step)
+        p, v = fp.sample(times)
+        z_lo = self.scene.table_top_z + a.z_clearance
+        ok = ((a.y_range[0] <= p[:, 1]) & (p[:, 1] <= a.y_range[1])
+              & (a.x_range[0] <= p[:, 0]) & (p[:, 0] <= a.x_range[1])
+              & (p[:, 2] >= z_lo) & (p[:, 2] <= a.z_max) & (v[:, 1] > 0.0))
+        return times[ok], p[ok], v[ok]
+
+    def _evaluate(self, t, q, qd, qdd, t_hit, p, v, target, ball_index, q_guess) -> _Choice:
+        """The best of the candidate hits for this time: the IK pulled towards the stroke's comfort
+        posture and towards where the arm is (weighted by each joint's travel time, 1 / v_max^2:
+        the least time to the hit), each reached by one quintic or by an approach and a stroke."""
+        best = _Choice(math.inf, None, None, "")
+        for comfort, weights in ((None, None), (q, self._travel_weights)):
+            planned = self.planner.plan_for(target, t_hit, p, v, ball_index,
+                                            q_guess if comfort is None else q, comfort=comfort,
+                                            weights=weights)
+            if isinstance(planned, Refusal):
+                if best.hit is None:
+                    best = _Choice(math.inf, None, None, planned.reason)
+                continue
+            for motion in self.motions_to(t, q, qd, qdd, planned):
+                ch = self._judge(planned, motion)
+                if ch.cost < best.cost or (best.hit is None and ch.hit is None and not best.reason):
+                    best = ch
+            if best.hit is not None and best.cost <= 0.8:
+                break   # good enough: spare the second IK
+        return best
+
+    def _judge(self, planned: PlannedHit, motion: Segments) -> _Choice:
+        cost = 0.0
+        names = ("the approach", "the stroke")[-len(motion.parts):]
+        for name, seg in zip(names, motion.parts):
+            used, why = self.feasibility.usage(seg)
+            if used > 1.0:
+                return _Choice(used, None, None, f"{name}: {why}")
+            clash = self._table_clash(seg)
+            if clash:
+                return _Choice(math.inf, None, None, f"{name}: {clash}")
+            cost = max(cost, used)
+        return _Choice(cost, planned, motion, "")
+
+    def motions_to(self, t, q, qd, qdd, hit: PlannedHit) -> list[Segments]:
+        """The motions from the present desired state to the hit: one quintic, and (given the time)
+        an approach to the stroke's start posture, at rest when the stroke begins, then the stroke
+        (AdaptiveConfig.stroke_duration)."""
+        a = self.adaptive
+        T = hit.t_hit - t
+        if T <= 1e-3:
+            return []
+        a_f = thesis_final_acceleration(duration=T, p_i=q, v_i=qd, p_f=hit.q_hit, v_f=hit.qd_hit)
+        out = [Segments((Segment.make(t, hit.t_hit, q, qd, qdd, hit.q_hit, hit.qd_hit, a_f),))]
+        T_s = a.stroke_duration
+        t_stroke = hit.t_hit - T_s
+        if t_stroke - t >= a.min_approach:
+            # The stroke's start: back along the hitting velocity by what a constant acceleration
+            # from rest covers in T_s (half of qd T_s), inside the limits.
+            q_b = np.clip(hit.q_hit - 0.5 * T_s * hit.qd_hit, self.limits.q_lo, self.limits.q_hi)
+            approach = Segment.make(t, t_stroke, q, qd, qdd, q_b, 0.0, 0.0)
+            a_f = thesis_final_acceleration(duration=T_s, p_i=q_b, v_i=0.0, p_f=hit.q_hit,
+                                            v_f=hit.qd_hit)
+            stroke = Segment.make(t_stroke, hit.t_hit, q_b, 0.0, 0.0, hit.q_hit, hit.qd_hit, a_f)
+            out.append(Segments((approach, stroke)))
+        return out
+
+    def _table_clash(self, seg: Segment) -> str:
+        """'' if the arm's checked link points stay clear of the table along the segment."""
+        for tk in np.linspace(seg.t0, seg.t1, 7)[1:-1]:
+            why = self.planner.ik.table_violation(seg.at(float(tk))[0])
+            if why:
+                return f"{why} at t = {tk:.3f} s"
+        return ""
+
+    def choose(self, t, q, qd, qdd, path, ball_index, *, around=None, q_guess=None) -> _Choice:
+        """The feasible hit of least cost (module docstring); around: only near that hitting time
+        (a re-plan), widening to the whole path if none is feasible there."""
+        a = self.adaptive
+        times, ps, vs = self.candidate_times(t, path)
+        if times.size == 0:
+            return _Choice(math.inf, None, None,
+                           "no point of the predicted path lies in the reachable region after the "
+                           "bounce")
+        best = _Choice(math.inf, None, None, "")
+        reasons: dict[str, int] = {}
+        for attempt in range(self.planner.target_attempts):
+            target = self.planner.strategy.choose(ball_index, attempt)
+
+            def tried(k, guess):
+                ch = self._evaluate(t, q, qd, qdd, float(times[k]), ps[k], vs[k], target,
+                                    ball_index, guess)
+                if ch.hit is None:
+                    reasons[ch.reason] = reasons.get(ch.reason, 0) + 1
+                return ch
+
+            if around is not None:
+                k0 = int(np.argmin(np.abs(times - around)))
+                order = [k0] + [k for d in (1, 2) for k in (k0 - d, k0 + d) if 0 <= k < times.size]
+                for k in order:
+                    ch = tried(k, q_guess)
+                    if ch.hit is not None:
+                        return ch
+                around = None   # the old neighbourhood failed: search the whole path
+            stride = max(1, int(round(a.coarse_step / a.fine_step)))
+            coarse = list(range(0, times.size, stride))
+            guess = q_guess
+            for k in coarse:
+                ch = tried(k, guess)
+                if ch.hit is not None:
+                    guess = ch.hit.q_hit
+                    if ch.cost < best.cost:
+                        best, k_best = ch, k
+            if best.hit is None:
+                continue
+            for k in range(max(0, k_best - stride + 1), min(times.size, k_best + stride)):
+                if k in coarse:
+                    continue
+                ch = tried(k, best.hit.q_hit)
+                if ch.hit is not None and ch.cost < best.cost:
+                    best = ch
+            return best
+        common = max(reasons.items(), key=lambda kv: kv[1])[0] if reasons else "no candidate"
+        return _Choice(math.inf, None, None, f"no feasible hit along the path ({len(times)} "
+                                             f"points; most often: {common})")
+
+
