@@ -187,8 +187,7 @@ def closed_loop(*, serves: int = 20, seed: int = 0, perception: bool = False,
     b.Connect(sm.desired_state_output, ctrl.desired_state_input)
     b.Connect(sm.desired_acceleration_output, ctrl.desired_acceleration_input)
     log = LogVectorOutput(sm.planned_hit_output, b, publish_period=0.002)
-    world.finalize()
-    world.set_arm_state(READY)
+    world.finalize(READY)
     for s in plan:
         world.schedule_launch(s.launch)
     t0 = time.perf_counter()

@@ -183,7 +183,14 @@ planner:
     normal_tolerance: 0.002
     limit_margin: 0.1
     velocity_fraction: 0.9
-    table_clearance: 0.03
+  clearance:
+    link_margin: 0.01
+    blade_margin: 0.01
+    samples: 9
+    sample_step: 0.005
+    rise: 0.15
+    self_margin: 0.01
+    cap: 0.25
   strategy:
     seed: 3141116543
     targets_xy:

@@ -303,6 +303,11 @@ class Segment:
         """The state (n,) at t1."""
         return _polynomial_state(self.alpha, self.t1 - self.t0)
 
+    def sample(self, ts) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Positions, velocities, accelerations (N, n) at the absolute times ts (N,)."""
+        return evaluate(self.alpha, np.asarray(ts, dtype=float) - self.t0,
+                        duration=self.t1 - self.t0)
+
 
 @dataclass(frozen=True)
 class Segments:
@@ -341,3 +346,16 @@ class Segments:
 
     def end(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return self.parts[-1].end()
+
+    def sample(self, ts) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Positions, velocities, accelerations (N, n) at the absolute times ts (N,)."""
+        ts = np.asarray(ts, dtype=float)
+        which = np.searchsorted([seg.t1 for seg in self.parts[:-1]], ts, side="right")
+        n = self.parts[0].alpha.shape[1]
+        out = tuple(np.empty((ts.size, n)) for _ in range(3))
+        for i, seg in enumerate(self.parts):
+            rows = which == i
+            if np.any(rows):
+                for o, x in zip(out, seg.sample(ts[rows])):
+                    o[rows] = x
+        return out

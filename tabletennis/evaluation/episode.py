@@ -20,8 +20,10 @@ step), never from inside the player. Row fields (all SI, world frame):
     hit_time_correction_s (how far the first plan's hitting point and time moved by the impact),
     t_hit_error_s (impact time minus the plan's), stages (the times [s after the launch] each stage
     began), max_joint_speed_ratio and max_joint_torque_ratio (largest |v| / v_max and |tau| / tau_max
-    over the episode, any joint), serve (the launch state, and the reference model's crossings of the
-    robot's end plane and of the hitting plane), sim_s, wall_s.
+    over the episode, any joint), arm_table_depth_m and racket_link_depth_m (how deep the arm went
+    into the table and the blade into the arm's links, on the geometry: contacts.py; 0 when clear),
+    safety_stops, serve (the launch state, and the reference model's crossings of the robot's end
+    plane and of the hitting plane), sim_s, wall_s.
 
 With `trajectories=True` the episode also returns the arrays of `trajectory_arrays` (the layout of
 `--save-trajectories`).
@@ -39,6 +41,7 @@ from pydrake.systems.primitives import LogVectorOutput
 from tabletennis.ball.model import BallState
 from tabletennis.config import require_positive
 from tabletennis.errors import ConfigError
+from tabletennis.evaluation.contacts import ArmContacts
 from tabletennis.evaluation.outcome import Result, classify, racket_ball_offset
 from tabletennis.perception.predictor import PredictionStatus
 from tabletennis.planning.oracle import predict_crossing
@@ -103,6 +106,7 @@ class Session:
         world.finalize(self.player.waiting_posture)
         self.launcher = Launcher(scenario.launcher, model=world.ball_model)
         self.limits = world.arm_limits
+        self.contacts = ArmContacts(scenario.world.scene)
 
     # One episode ---------------------------------------------------------------------------------
     def run(self, index: int, *, trajectories: bool = False, before_step=None):
@@ -146,6 +150,7 @@ class Session:
         outcome = classify(world.impacts, t_launch, world.config.scene,
                            sm.refusals_output.Eval(smc), self._no_stroke())
         row = self._row(index, seeds.seed, serve, t_launch, outcome)
+        row["safety_stops"] = int(sm.plan(smc).safety_stops)
         crossing = predict_crossing(serve.launch, world.ball_model, self.scenario.planner.plane)
         row["serve"]["p_WHittingPlane"] = None if crossing is None else _list(crossing.p_WHit)
         row["sim_s"] = round(world.time, 6)
@@ -182,6 +187,7 @@ class Session:
         lim = self.limits
         speed_ratio = float(np.max(np.abs(arm[7:14]) / lim.v_max[:, None])) if arm.size else 0.0
         torque_ratio = float(np.max(np.abs(tau) / lim.tau_max[:, None])) if tau.size else 0.0
+        table_depth, link_depth = self.contacts.depths(arm[:7, ::2].T) if arm.size else (0.0, 0.0)
         stages = {}
         if stage.size:
             s = stage[0]
@@ -200,6 +206,8 @@ class Session:
                "t_hit_error_s": None, "stages": stages,
                "max_joint_speed_ratio": round(speed_ratio, 6),
                "max_joint_torque_ratio": round(torque_ratio, 6),
+               "arm_table_depth_m": round(table_depth, 6),
+               "racket_link_depth_m": round(link_depth, 6),
                "serve": {"p_WLaunch": _list(serve.launch.p), "v_WLaunch": _list(serve.launch.v),
                          "w_WBall": _list(serve.launch.w), "p_WCross": _list(serve.p_WCross),
                          "t_cross_after_launch": round(serve.t_cross - serve.t_launch, 6)}}

@@ -32,12 +32,15 @@ THESIS_TRUE_STATE_ON_COURT = 0.96
 
 #: Refusal reasons grouped by what limited the player (first matching pattern wins).
 REASON_KINDS = (
+    ("safety stop", r"safety stop"),
+    ("arm would meet the table", r"inside the table's|in or under the table"),
     ("joint speed limit", r"speed limit|speed .* exceeds"),
+    ("joint position limit", r"position limit"),
+    ("motor torque", r"N m at t ="),
     ("too little time (t_hp)", r"t_hp"),
     ("outside the hitting plane", r"outside the hitting plane"),
     ("no return trajectory", r"no return"),
     ("IK infeasible", r"IK refused|SNOPT|constraint violated|joint limits"),
-    ("arm would meet the table", r"in or under the table"),
     ("prediction lost", r"prediction lost"),
     ("no prediction of a crossing", r"no prediction"),
 )
@@ -84,6 +87,11 @@ def summary(rows: list[dict], *, wall_s: float | None = None, workers: int = 1) 
                                      default=0.0),
         "max_joint_torque_ratio": max((r.get("max_joint_torque_ratio", 0.0) for r in ok),
                                       default=0.0),
+        "max_arm_table_depth_m": max((r.get("arm_table_depth_m", 0.0) for r in ok), default=0.0),
+        "serves_touching_table": sum(r.get("arm_table_depth_m", 0.0) > 1e-4 for r in ok),
+        "max_racket_link_depth_m": max((r.get("racket_link_depth_m", 0.0) for r in ok),
+                                       default=0.0),
+        "safety_stops": sum(r.get("safety_stops", 0) for r in ok),
         "wall_s_per_serve": wall_s / n if n else None,
         "refusal_reasons": dict(Counter(reason_kind(r.get("reason")) for r in refused)),
         "first_touch": dict(Counter(r.get("first_touch") for r in hits)),
@@ -121,7 +129,10 @@ def table(s: dict, *, true_state: bool = False) -> str:
              f"{'largest joint speed / limit':34s} {s['max_joint_speed_ratio']:>10.2f} "
              f"{'<= 1':>10s}",
              f"{'largest joint torque / limit':34s} {s['max_joint_torque_ratio']:>10.2f} "
-             f"{'<= 1':>10s}"]
+             f"{'<= 1':>10s}",
+             f"{'serves touching the table':34s} {s.get('serves_touching_table', 0):>10d} "
+             f"{'0':>10s}",
+             f"{'safety stops':34s} {s.get('safety_stops', 0):>10d}"]
     if s.get("error_rows"):
         lines.append(f"{'error rows':34s} {s['error_rows']:>10d}")
     if s.get("wall_s_per_serve") is not None:

@@ -71,7 +71,7 @@ class AdaptiveStageMachine(StageMachine):
         t = context.get_time()
         stage, plan = self.stage(context), self.plan(context)
         path = self.path_input.Eval(context) if self.path_input.HasValue(context) else None
-        new_stage, new_plan = self.step(t, stage, plan, path)
+        new_stage, new_plan = self.guard(t, *self.step(t, stage, plan, path))
         state.get_mutable_abstract_state(self._stage_index).set_value(new_stage)
         state.get_mutable_abstract_state(self._plan_index).set_value(new_plan)
 
@@ -105,8 +105,9 @@ class AdaptiveStageMachine(StageMachine):
             if (path is not None and key != plan.failed_replan and hit.t_hit - t > c.replan_cutoff
                     and (not inside or self._moved(path, hit))):
                 # The same hitting time while the path still holds it, else a fresh search.
+                shape = len(plan.segment.parts) if isinstance(plan.segment, Segments) else None
                 best = self.choose(t, q, qd, qdd, path, hit.ball_index,
-                                   around=hit.t_hit if inside else None, q_guess=hit.q_hit)
+                                   like=hit if inside else None, shape=shape)
                 if best.hit is None:
                     return stage, replace(plan, failed_replan=key,
                                           last_reason=f"re-plan kept the old plan: {best.reason}")
@@ -119,18 +120,17 @@ class AdaptiveStageMachine(StageMachine):
 
     def _finish(self, t0: float, q1, qd1, qdd1) -> Segment:
         """The follow-through: on along the hitting velocity (AdaptiveConfig.follow_through, less if
-        that does not fit inside the limits) and to rest, time-scaled to be feasible. It starts from
-        the hit's position and velocity with no acceleration: the stroke's final acceleration
-        (Eq. 5.9's, chosen for the stroke's own peak) carried into a slower stop would swing the arm
-        far past the hit."""
+        that does not fit inside the limits or clear of the table) and to rest, time-scaled to be
+        feasible; failing all, a stop with the blade lifted. It starts from the hit's position and
+        velocity with no acceleration: the stroke's final acceleration (Eq. 5.9's, chosen for the
+        stroke's own peak) carried into a slower stop would swing the arm far past the hit."""
         ft = self.adaptive.follow_through
-        seg = None
         for f in (ft, 0.5 * ft, 0.0):
             finish = np.clip(q1 + f * qd1, self.limits.q_lo, self.limits.q_hi)
             seg, why = self._fit_rest(t0, q1, qd1, 0.0, finish, 2.0 * max(f, 0.5 * ft))
-            if not why:
+            if not why and not self.clearance.segment_violation(seg):
                 return seg
-        return seg
+        return self._rest_motion(t0, q1, qd1, 0.0, self.clearance.lift(q1), ft)
 
     def _moved(self, path, hit: PlannedHit) -> bool:
         """Whether the prediction of the ball at the planned hitting time moved from the plan's by
@@ -163,39 +163,68 @@ class AdaptiveStageMachine(StageMachine):
               & (p[:, 2] >= z_lo) & (p[:, 2] <= a.z_max) & (v[:, 1] > 0.0))
         return times[ok], p[ok], v[ok]
 
-    def _evaluate(self, t, q, qd, qdd, t_hit, p, v, target, ball_index, q_guess) -> _Choice:
-        """The best of the candidate hits for this time: the IK pulled towards the stroke's comfort
-        posture and towards where the arm is (weighted by each joint's travel time, 1 / v_max^2:
-        the least time to the hit), each reached by one quintic or by an approach and a stroke."""
-        best = _Choice(math.inf, None, None, "")
-        for comfort, weights in ((None, None), (q, self._travel_weights)):
-            planned = self.planner.plan_for(target, t_hit, p, v, ball_index,
-                                            q_guess if comfort is None else q, comfort=comfort,
-                                            weights=weights)
+    def _evaluate(self, t, q, qd, qdd, t_hit, p, v, target, ball_index, q_guess, *,
+                  warm=None, like=None, shape=None) -> tuple[list[_Choice], str]:
+        """The candidate hits for this time within the arm's limits, least cost first, and the
+        reason of the best refused one: the IK pulled towards the stroke's comfort posture and
+        towards where the arm is (weighted by each joint's travel time, 1 / v_max^2: the least time
+        to the hit), each reached by one quintic or by an approach and a stroke. The table is
+        checked later, on the candidates of least cost only (`_first_clear`).
+
+        warm: a nearby plan whose hitting-point solve starts this one's. like: the plan being
+        re-planned: only its IK comfort and weights are tried (the hit moves with the prediction,
+        not with the arm), from its posture. shape: only motions of that many parts (if given the
+        time; else the single quintic)."""
+        feasible: list[_Choice] = []
+        failed = _Choice(math.inf, None, None, "")
+        if like is not None:
+            variants = ((like.comfort, like.weights, like.q_hit),)
+        else:
+            variants = ((None, None, q_guess), (q, self._travel_weights, q))
+        for comfort, weights, guess in variants:
+            planned = self.planner.plan_for(target, t_hit, p, v, ball_index, guess,
+                                            comfort=comfort, weights=weights, warm=warm)
             if isinstance(planned, Refusal):
-                if best.hit is None:
-                    best = _Choice(math.inf, None, None, planned.reason)
+                if not failed.reason:
+                    failed = _Choice(math.inf, None, None, planned.reason)
                 continue
-            for motion in self.motions_to(t, q, qd, qdd, planned):
+            motions = self.motions_to(t, q, qd, qdd, planned)
+            if shape is not None:
+                motions = [m for m in motions if len(m.parts) == shape] or motions[:1]
+            for motion in motions:
                 ch = self._judge(planned, motion)
-                if ch.cost < best.cost or (best.hit is None and ch.hit is None and not best.reason):
-                    best = ch
-            if best.hit is not None and best.cost <= 0.8:
+                if ch.hit is not None:
+                    feasible.append(ch)
+                elif ch.cost < failed.cost or not failed.reason:
+                    failed = ch
+            if feasible and min(c.cost for c in feasible) <= 0.8:
                 break   # good enough: spare the second IK
-        return best
+        return sorted(feasible, key=lambda c: c.cost), failed.reason
 
     def _judge(self, planned: PlannedHit, motion: Segments) -> _Choice:
+        """The largest share of a limit the motion's parts use (planning/limits.py), or why one
+        exceeds it."""
         cost = 0.0
         names = ("the approach", "the stroke")[-len(motion.parts):]
         for name, seg in zip(names, motion.parts):
             used, why = self.feasibility.usage(seg)
             if used > 1.0:
                 return _Choice(used, None, None, f"{name}: {why}")
-            clash = self._table_clash(seg)
-            if clash:
-                return _Choice(math.inf, None, None, f"{name}: {clash}")
             cost = max(cost, used)
         return _Choice(cost, planned, motion, "")
+
+    def _first_clear(self, choices: list[_Choice]) -> _Choice:
+        """The first of the choices (least cost first) whose motion keeps the arm and the blade
+        clear of the table and of each other (planning/clearance.py), else why the best is not."""
+        reason = ""
+        for ch in choices:
+            names = ("the approach", "the stroke")[-len(ch.segment.parts):]
+            clash = next((f"{n}: {w}" for n, w in ((n, self._table_clash(seg)) for n, seg in
+                                                   zip(names, ch.segment.parts)) if w), "")
+            if not clash:
+                return ch
+            reason = reason or clash
+        return _Choice(math.inf, None, None, reason)
 
     def motions_to(self, t, q, qd, qdd, hit: PlannedHit) -> list[Segments]:
         """The motions from the present desired state to the hit: one quintic, and (given the time)
@@ -221,62 +250,67 @@ class AdaptiveStageMachine(StageMachine):
         return out
 
     def _table_clash(self, seg: Segment) -> str:
-        """'' if the arm's checked link points stay clear of the table along the segment."""
-        for tk in np.linspace(seg.t0, seg.t1, 7)[1:-1]:
-            why = self.planner.ik.table_violation(seg.at(float(tk))[0])
-            if why:
-                return f"{why} at t = {tk:.3f} s"
-        return ""
+        """'' if the arm and the blade stay clear of the table along the segment
+        (planning/clearance.py)."""
+        return self.clearance.segment_violation(seg)
 
-    def choose(self, t, q, qd, qdd, path, ball_index, *, around=None, q_guess=None) -> _Choice:
-        """The feasible hit of least cost (module docstring); around: only near that hitting time
-        (a re-plan), widening to the whole path if none is feasible there."""
+    def choose(self, t, q, qd, qdd, path, ball_index, *, like=None, shape=None) -> _Choice:
+        """The feasible hit of least cost (module docstring). like: the plan being re-planned: only
+        its hitting time (in its way (`_evaluate`), then in any) and its neighbours."""
         a = self.adaptive
         times, ps, vs = self.candidate_times(t, path)
         if times.size == 0:
             return _Choice(math.inf, None, None,
                            "no point of the predicted path lies in the reachable region after the "
                            "bounce")
-        best = _Choice(math.inf, None, None, "")
         reasons: dict[str, int] = {}
         for attempt in range(self.planner.target_attempts):
             target = self.planner.strategy.choose(ball_index, attempt)
 
-            def tried(k, guess):
-                ch = self._evaluate(t, q, qd, qdd, float(times[k]), ps[k], vs[k], target,
-                                    ball_index, guess)
-                if ch.hit is None:
-                    reasons[ch.reason] = reasons.get(ch.reason, 0) + 1
-                return ch
+            def tried(k, guess, **kw) -> list[_Choice]:
+                choices, why = self._evaluate(t, q, qd, qdd, float(times[k]), ps[k], vs[k],
+                                              target, ball_index, guess, **kw)
+                if not choices:
+                    reasons[why] = reasons.get(why, 0) + 1
+                return choices
 
-            if around is not None:
-                k0 = int(np.argmin(np.abs(times - around)))
-                order = [k0] + [k for d in (1, 2) for k in (k0 - d, k0 + d) if 0 <= k < times.size]
-                for k in order:
-                    ch = tried(k, q_guess)
+            if like is not None:
+                # Its own hitting time in its own way, then in any way, then its neighbours; a
+                # re-plan never searches the whole path (the old plan still runs).
+                k0 = int(np.argmin(np.abs(times - like.t_hit)))
+                tries = [(k0, dict(like=like, shape=shape)), (k0, {})] + [
+                    (k, dict(like=like, shape=shape)) for k in (k0 - 1, k0 + 1, k0 - 2, k0 + 2)
+                    if 0 <= k < times.size]
+                ch = _Choice(math.inf, None, None, "")
+                for k, kw in tries:
+                    ch = self._first_clear(tried(k, like.q_hit, warm=like, **kw))
                     if ch.hit is not None:
                         return ch
-                around = None   # the old neighbourhood failed: search the whole path
+                    if ch.reason:
+                        reasons[ch.reason] = reasons.get(ch.reason, 0) + 1
+                return _Choice(math.inf, None, None, _most_common(reasons))
             stride = max(1, int(round(a.coarse_step / a.fine_step)))
             coarse = list(range(0, times.size, stride))
-            guess = q_guess
+            found: list[tuple[_Choice, int]] = []
+            guess, warm = None, None
             for k in coarse:
-                ch = tried(k, guess)
-                if ch.hit is not None:
-                    guess = ch.hit.q_hit
-                    if ch.cost < best.cost:
-                        best, k_best = ch, k
-            if best.hit is None:
+                choices = tried(k, guess, warm=warm)
+                if choices:
+                    guess, warm = choices[0].hit.q_hit, choices[0].hit
+                    found += [(c, k) for c in choices]
+            if not found:
                 continue
+            best, k_best = min(found, key=lambda ck: ck[0].cost)
             for k in range(max(0, k_best - stride + 1), min(times.size, k_best + stride)):
-                if k in coarse:
-                    continue
-                ch = tried(k, best.hit.q_hit)
-                if ch.hit is not None and ch.cost < best.cost:
-                    best = ch
-            return best
-        common = max(reasons.items(), key=lambda kv: kv[1])[0] if reasons else "no candidate"
+                if k not in coarse:
+                    found += [(c, k) for c in tried(k, best.hit.q_hit, warm=best.hit)]
+            ch = self._first_clear(sorted((c for c, _ in found), key=lambda c: c.cost))
+            if ch.hit is not None:
+                return ch
+            reasons[ch.reason] = reasons.get(ch.reason, 0) + 1
         return _Choice(math.inf, None, None, f"no feasible hit along the path ({len(times)} "
-                                             f"points; most often: {common})")
+                                             f"points; most often: {_most_common(reasons)})")
 
 
+def _most_common(reasons: dict[str, int]) -> str:
+    return max(reasons.items(), key=lambda kv: kv[1])[0] if reasons else "no candidate"

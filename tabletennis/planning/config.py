@@ -4,6 +4,7 @@
       plane      HittingPlaneConfig   the virtual hitting plane (frames.py)
       hit        HitConfig            the hitting-point solver (hitting_point.py)
       ik         IKConfig             the comfort-posture IK (ik.py)
+      clearance  ClearanceConfig      how far above the table the arm and blade stay (clearance.py)
       strategy   StrategyConfig       where returns are aimed (strategy.py)
       stages     StageMachineConfig   the four stages' timing and re-planning (stage_machine.py)
       adaptive   AdaptiveConfig       where the adaptive player may meet the ball (adaptive.py)
@@ -14,9 +15,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from tabletennis.config import require_positive
+from tabletennis.config import require_nonnegative, require_positive
 from tabletennis.errors import ConfigError
 from tabletennis.frames import HittingPlaneConfig
+from tabletennis.planning.clearance import ClearanceConfig
 from tabletennis.planning.hitting_point import HitConfig
 from tabletennis.planning.ik import IKConfig
 from tabletennis.planning.limits import FeasibilityConfig
@@ -47,6 +49,11 @@ class StageMachineConfig:
         1.2 s to turn from READY to the forehand's backswing at J1's speed limit); False keeps the
         thesis's rule, at t_hp <= preparation_duration + hitting_duration_max.
     feasibility: what every segment is checked against before it runs (planning/limits.py).
+    safety_margin, safety_lookahead: the safety stop (thesis 3.3.1): when the desired posture
+        safety_lookahead [s] ahead would bring the arm's shapes closer than safety_margin [m] to
+        the table, or the next one put a joint beyond the model's position
+        limits, the machine stops the arm, lifts the blade and returns to rest. The lookahead
+        leaves the stop time to brake (every plan is checked beforehand; this is the backstop).
     """
 
     period: float = 0.002
@@ -62,8 +69,12 @@ class StageMachineConfig:
     adapt_lateral: bool = True
     prepare_early: bool = True
     feasibility: FeasibilityConfig = field(default_factory=FeasibilityConfig)
+    safety_margin: float = 0.005
+    safety_lookahead: float = 0.03
 
     def __post_init__(self) -> None:
+        require_nonnegative("StageMachineConfig", safety_margin=self.safety_margin,
+                            safety_lookahead=self.safety_lookahead)
         require_positive("StageMachineConfig", period=self.period,
                          preparation_duration=self.preparation_duration,
                          hitting_duration_min=self.hitting_duration_min,
@@ -130,6 +141,7 @@ class PlannerConfig:
     plane: HittingPlaneConfig = field(default_factory=HittingPlaneConfig)
     hit: HitConfig = field(default_factory=HitConfig)
     ik: IKConfig = field(default_factory=IKConfig)
+    clearance: ClearanceConfig = field(default_factory=ClearanceConfig)
     strategy: StrategyConfig = field(default_factory=StrategyConfig)
     stages: StageMachineConfig = field(default_factory=StageMachineConfig)
     adaptive: AdaptiveConfig = field(default_factory=AdaptiveConfig)

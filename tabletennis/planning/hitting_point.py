@@ -70,6 +70,10 @@ class HitSolution:
     landing_error: float       # |landing (x, y) - target (x, y)| [m]
     net_error: float           # |z_net_flown - z_net| [m]
     iterations: int
+    jacobian: np.ndarray | None = None   # d(landing x, y, net height)/d(o) where shooting ended
+
+    def __deepcopy__(self, memo) -> "HitSolution":
+        return self   # immutable by convention
 
     @property
     def v_WRacket(self) -> np.ndarray:
@@ -123,8 +127,11 @@ def _shoot(model: BallModel, p0, o, y_net: float, z_land: float, t_max: float):
 
 
 def refine_by_shooting(p_WHit, o0, target: Target, model: BallModel,
-                       config: HitConfig | None = None) -> tuple[np.ndarray, int]:
-    """o such that the full model's flight lands at the target and crosses the net at z_net."""
+                       config: HitConfig | None = None, jacobian: np.ndarray | None = None
+                       ) -> tuple[np.ndarray, int, np.ndarray]:
+    """(o, iterations, the last Jacobian): o such that the full model's flight lands at the target
+    and crosses the net at z_net. jacobian: a start for Broyden's updates (a previous solve's), else
+    forward differences at o0."""
     config = config or HitConfig()
     scene = model.scene
     p0 = np.asarray(p_WHit, dtype=float)
@@ -141,14 +148,14 @@ def refine_by_shooting(p_WHit, o0, target: Target, model: BallModel,
     o = np.asarray(o0, dtype=float).copy()
     try:
         res = shoot(residual, o, tolerance=config.tolerance, max_steps=config.max_iterations,
-                    update=JacobianUpdate.BROYDEN, fd_step=config.fd_step)
+                    update=JacobianUpdate.BROYDEN, fd_step=config.fd_step, jacobian=jacobian)
     except ShootingError as e:
         raise NoHitSolution(f"shooting from the ballistic guess o={o}: {e} (it never comes "
                             "down to the table)") from None
     if not res.converged:
         raise NoHitSolution(f"shooting did not converge: residual {res.residual} m after "
                             f"{config.max_iterations} iterations")
-    return res.x, res.steps
+    return res.x, res.steps, res.jacobian
 
 
 def racket_for_rebound(v_WHit, v_WOut, e_R: float) -> tuple[np.ndarray, float]:
@@ -164,8 +171,13 @@ def racket_for_rebound(v_WHit, v_WOut, e_R: float) -> tuple[np.ndarray, float]:
 
 
 def solve_hit(p_WHit, v_WHit, target: Target, model: BallModel,
-              config: HitConfig | None = None) -> HitSolution:
-    """The whole virtual hitting point solve (module docstring). Raises NoHitSolution."""
+              config: HitConfig | None = None, warm: HitSolution | None = None) -> HitSolution:
+    """The whole virtual hitting point solve (module docstring). Raises NoHitSolution.
+
+    warm: a solution for the same target from a nearby hitting point (a re-plan, or the neighbouring
+    candidate of a search). Shooting then starts from its outgoing velocity and Jacobian instead of
+    the ballistic guess and forward differences (2-3 flights instead of 8-11); if that does not
+    converge, the solve starts over cold. The answer meets the same tolerance either way."""
     config = config or HitConfig()
     scene = model.scene
     p0 = np.asarray(p_WHit, dtype=float)
@@ -174,10 +186,18 @@ def solve_hit(p_WHit, v_WHit, target: Target, model: BallModel,
                             f"{scene.net_top_z}, ball radius {model.ball.radius})")
     p_land = np.array([target.p_WTarget[0], target.p_WTarget[1],
                        scene.table_top_z + model.ball.radius])
-    o0, _, _ = ballistic_outgoing_velocity(p0, p_land, target.z_net, scene.y_net, model)
     if model.max_step != config.flight_step:
         model = model.variant(max_step=config.flight_step)
-    o, iterations = refine_by_shooting(p0, o0, target, model, config)
+    shot = None
+    if warm is not None and warm.jacobian is not None:
+        try:
+            shot = refine_by_shooting(p0, warm.v_WOut, target, model, config, warm.jacobian)
+        except NoHitSolution:
+            shot = None
+    if shot is None:
+        o0, _, _ = ballistic_outgoing_velocity(p0, p_land, target.z_net, scene.y_net, model)
+        shot = refine_by_shooting(p0, o0, target, model, config)
+    o, iterations, jacobian = shot
     # Validate with the real surfaces: clears the net, first impact the table at the target.
     res = model.simulate(BallState.make(0.0, p0, o), config.max_flight, surfaces=("table", "net"),
                          planes=(PlaneCrossing("net", 1, scene.y_net),), max_impacts=1)
@@ -193,4 +213,4 @@ def solve_hit(p_WHit, v_WHit, target: Target, model: BallModel,
         p_WHit=p0.copy(), v_WHit=np.asarray(v_WHit, dtype=float).copy(), v_WOut=o, n_WRacket=n,
         racket_speed=speed, p_WLand=hit.p.copy(), z_net_flown=z_net_flown,
         landing_error=float(np.linalg.norm(hit.p[:2] - target.p_WTarget[:2])),
-        net_error=abs(z_net_flown - target.z_net), iterations=iterations)
+        net_error=abs(z_net_flown - target.z_net), iterations=iterations, jacobian=jacobian)

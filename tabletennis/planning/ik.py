@@ -17,7 +17,7 @@ units of its limit: W_v = W diag(1 / v_max^2)): the racket velocity with the sma
 speed. If that exceeds a joint's speed limit, the same least-weighted-speed problem is
 solved as a QP with the limits as bounds (the 4-D null space of the 3 x 7 Jacobian often has room). A solution is refused (IKResult.success False, with the reason) when SNOPT
 fails, a constraint is violated beyond its tolerance, a joint speed exceeds its limit, or a link point
-(elbow, wrist, flange, blade centre) is over the table below its top: the planner never executes it.
+(elbow, wrist, flange, the blade) is over the table below its margin (planning/clearance.py): the planner never executes it.
 """
 
 from __future__ import annotations
@@ -33,10 +33,9 @@ from pydrake.solvers import MathematicalProgram, SnoptSolver, Solve
 from tabletennis.config import require_nonnegative, require_positive
 from tabletennis.errors import ConfigError, TableTennisError
 from tabletennis.frames import SceneConfig
+from tabletennis.planning.clearance import ClearanceConfig, TableClearance
 from tabletennis.world.models import ArmLimits, add_arm_only, arm_limits
 
-#: Points checked against the table: frame name -> offset in that frame [m].
-_CLEARANCE_FRAMES = ("wam_link_4", "wam_link_5", "wam_flange")
 
 
 @dataclass(frozen=True)
@@ -56,7 +55,6 @@ class IKConfig:
         solve.
     limit_margin: joint limits shrunk by this much (the controller tracks with some error).
     velocity_fraction: the hit's joint speeds must stay below this fraction of the WAM's limits.
-    table_clearance: link points over the table must stay this far above its top.
     """
 
     weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 4.0, 4.0, 4.0)
@@ -64,7 +62,6 @@ class IKConfig:
     normal_tolerance: float = 0.002
     limit_margin: float = 0.1
     velocity_fraction: float = 0.9
-    table_clearance: float = 0.03
 
     def __post_init__(self) -> None:
         if len(self.weights) != 7:
@@ -74,8 +71,7 @@ class IKConfig:
         require_positive("IKConfig", position_tolerance=self.position_tolerance,
                          normal_tolerance=self.normal_tolerance,
                          velocity_fraction=self.velocity_fraction)
-        require_nonnegative("IKConfig", limit_margin=self.limit_margin,
-                            table_clearance=self.table_clearance)
+        require_nonnegative("IKConfig", limit_margin=self.limit_margin)
 
 
 @dataclass(frozen=True)
@@ -93,7 +89,10 @@ class IKResult:
 class HittingIK:
     """The IK program of the module docstring on its own arm-only plant."""
 
-    def __init__(self, config: IKConfig, *, scene: SceneConfig):
+    def __init__(self, config: IKConfig, *, scene: SceneConfig,
+                 clearance: ClearanceConfig | None = None):
+        """clearance: how far above the table a hit's posture keeps the arm and the blade
+        (ClearanceConfig's defaults if None)."""
         if not isinstance(config, IKConfig) or not isinstance(scene, SceneConfig):
             raise ConfigError(f"HittingIK needs an IKConfig and the scenario's SceneConfig, got "
                               f"{config!r}, {scene!r}")
@@ -129,7 +128,7 @@ class HittingIK:
         self._solver = SnoptSolver()
         if not self._solver.available():
             raise TableTennisError("SNOPT is not available in this drake build")
-        self._clearance_frames = [plant.GetFrameByName(n, arm.wam) for n in _CLEARANCE_FRAMES]
+        self.clearance = TableClearance(clearance or ClearanceConfig(), scene=scene)
 
     # Kinematics helpers -------------------------------------------------------------------------
     def racket_pose(self, q) -> tuple[np.ndarray, np.ndarray]:
@@ -170,18 +169,9 @@ class HittingIK:
         return x
 
     def table_violation(self, q) -> str:
-        """'' if every checked link point is clear of the table, else which one is not."""
-        s = self.scene
-        self.plant.SetPositions(self.context, np.asarray(q, dtype=float))
-        points = [(f.name(), f.CalcPoseInWorld(self.context).translation())
-                  for f in self._clearance_frames]
-        points.append(("racket", self.arm.racket_frame.CalcPoseInWorld(self.context).translation()))
-        for name, p in points:
-            over_table = (abs(p[0]) <= 0.5 * s.table_width + self.config.table_clearance
-                          and p[1] <= s.y_robot_end + self.config.table_clearance)
-            if over_table and p[2] < s.table_top_z + self.config.table_clearance:
-                return f"{name} at {np.round(p, 3)} is in or under the table"
-        return ""
+        """'' if every checked link point and the blade are clear of the table, else which one is
+        not (planning/clearance.py)."""
+        return self.clearance.violation(q)
 
     # The solve ----------------------------------------------------------------------------------
     def solve(self, p_WHit, n_WRacket, q_comfort, q_guess=None,

@@ -89,10 +89,11 @@ class Feasibility:
         speed), and 1 + the distance past a position limit [rad] when it passes one."""
         c, lim = self.config, self.limits
         ts = np.linspace(trajectory.t0, trajectory.t1, c.samples)
-        states = [trajectory.at(float(t)) for t in ts]
-        q = np.array([s[0] for s in states])
-        qd = np.array([s[1] for s in states])
-        qdd = np.array([s[2] for s in states])
+        if hasattr(trajectory, "sample"):
+            q, qd, qdd = trajectory.sample(ts)
+        else:
+            states = [trajectory.at(float(t)) for t in ts]
+            q, qd, qdd = (np.array([s[i] for s in states]) for i in range(3))
         out = np.maximum(q - lim.q_hi, lim.q_lo - q)
         if np.any(out > 1e-9):
             k, j = np.unravel_index(int(np.argmax(out)), out.shape)
@@ -100,6 +101,8 @@ class Feasibility:
                                             f"{out[k, j]:.3f} rad at t = {ts[k]:.3f} s")
         speed = np.abs(qd) / (c.speed_fraction * lim.v_max)
         ks, js = np.unravel_index(int(np.argmax(speed)), speed.shape)
+        if speed[ks, js] > 1.0:
+            return self._speed_usage(speed, ts, ks, js)
         tau = self.torques(q, qd, qdd)
         lo, hi = available_torque(qd, lim.tau_max, lim.v_max)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -107,10 +110,8 @@ class Feasibility:
                             np.where(tau < 0, tau / (c.torque_fraction * lo), 0.0))
         room = np.where(np.isnan(room) | (room < 0), np.inf, room)   # no torque that way at all
         kt, jt = np.unravel_index(int(np.argmax(room)), room.shape)
-        if speed[ks, js] > 1.0 or speed[ks, js] >= room[kt, jt]:   # speed first: it is the cause
-            return float(speed[ks, js]), (
-                f"joint {js + 1} needs {speed[ks, js] * c.speed_fraction:.2f}x its speed limit "
-                f"{lim.v_max[js]:.2f} rad/s at t = {ts[ks]:.3f} s")
+        if speed[ks, js] >= room[kt, jt]:   # speed first: it is the cause
+            return self._speed_usage(speed, ts, ks, js)
         avail = hi[kt, jt] if tau[kt, jt] > 0 else lo[kt, jt]
         if not np.isfinite(room[kt, jt]):
             return float(room[kt, jt]), (
@@ -120,6 +121,11 @@ class Feasibility:
             f"joint {jt + 1} needs {tau[kt, jt]:+.1f} N m at t = {ts[kt]:.3f} s, beyond "
             f"{c.torque_fraction:.0%} of the {avail:+.1f} N m its motor gives at "
             f"{qd[kt, jt]:+.2f} rad/s")
+
+    def _speed_usage(self, speed, ts, ks, js) -> tuple[float, str]:
+        return float(speed[ks, js]), (
+            f"joint {js + 1} needs {speed[ks, js] * self.config.speed_fraction:.2f}x its speed "
+            f"limit {self.limits.v_max[js]:.2f} rad/s at t = {ts[ks]:.3f} s")
 
     def fit_rest_segment(self, make, t0: float, nominal: float):
         """The feasible segment make(t0, t0 + T) ending at rest with the shortest T >= nominal.

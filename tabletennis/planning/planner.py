@@ -31,8 +31,9 @@ import numpy as np
 
 from tabletennis.ball.model import BallModel
 from tabletennis.errors import ConfigError, NoHitSolution
+from tabletennis.planning.clearance import BLADE_THICKNESS
 from tabletennis.planning.config import PlannerConfig
-from tabletennis.planning.hitting_point import solve_hit
+from tabletennis.planning.hitting_point import HitSolution, solve_hit
 from tabletennis.planning.ik import HittingIK
 from tabletennis.planning.strategy import Target, UniformStrategy
 from tabletennis.planning.strokes import STROKES, StrokeKind, stroke_for
@@ -55,9 +56,6 @@ PLANNED_HIT_LAYOUT = {
 }
 PLANNED_HIT_SIZE = 34
 
-#: Thickness of the racket's blade, rubbers included [m]: models/racket.sdf's blade_collision
-#: (tests/planning/test_closed_loop.py checks it against the world's blade).
-BLADE_THICKNESS = 0.010
 
 
 @dataclass(frozen=True)
@@ -73,6 +71,11 @@ class PlannedHit:
     target: Target
     stroke: StrokeKind
     ball_index: int
+    # How it was planned, for a re-plan to start from: the hitting-point solve's solution (warm
+    # start), and the IK's comfort posture and weights (None: the stroke's comfort, IKConfig.weights).
+    solution: HitSolution | None = None
+    comfort: np.ndarray | None = None
+    weights: np.ndarray | None = None
 
     def __deepcopy__(self, memo) -> "PlannedHit":
         return self   # immutable by convention (see stage_machine.Plan)
@@ -93,6 +96,11 @@ class PlannedHit:
         out[L["stroke"]] = float(self.stroke)
         out[L["ball_index"]] = float(self.ball_index)
         return out
+
+
+def same_target(a: Target, b: Target) -> bool:
+    """Whether two strategy draws aim at the same point over the same net height."""
+    return bool(np.array_equal(a.p_WTarget, b.p_WTarget) and a.z_net == b.z_net)
 
 
 def restart_guesses(kind: StrokeKind) -> list[np.ndarray]:
@@ -142,7 +150,7 @@ class HitPlanner:
             raise ConfigError(f"HitPlanner needs the scenario's BallModel, got {model!r}")
         self.config = config
         self.model = model
-        self.ik = HittingIK(config.ik, scene=model.scene)
+        self.ik = HittingIK(config.ik, scene=model.scene, clearance=config.clearance)
         self.strategy = (strategy if strategy is not None
                          else UniformStrategy(config.strategy, scene=model.scene))
         self.plane = config.plane
@@ -180,13 +188,17 @@ class HitPlanner:
 
     def plan_for(self, target: Target, t_hit: float, p: np.ndarray, v: np.ndarray,
                  ball_index: int, q_guess=None, comfort=None,
-                 weights=None) -> PlannedHit | Refusal:
+                 weights=None, warm: PlannedHit | None = None) -> PlannedHit | Refusal:
         """The hit of one target for the ball at p with velocity v at t_hit (no hitting-plane
         check: a player that chooses its own hitting point calls this). comfort: the posture the
         IK's cost pulls towards (the stroke's comfort posture if None; the adaptive player passes
-        where the arm is, for the least motion to the hit); weights: the IK cost's weights then."""
+        where the arm is, for the least motion to the hit); weights: the IK cost's weights then.
+        warm: a plan from a nearby hitting point; its hitting-point solve starts this one's when it
+        aimed at the same target."""
+        start = (warm.solution if warm is not None and same_target(warm.target, target)
+                 else None)
         try:
-            sol = solve_hit(p, v, target, self.model, self.hit_config)
+            sol = solve_hit(p, v, target, self.model, self.hit_config, warm=start)
         except NoHitSolution as e:
             return Refusal(f"no return: {e}")
         stroke = stroke_for(p)
@@ -201,4 +213,6 @@ class HitPlanner:
             return Refusal(f"IK refused: {r.reason}")
         return PlannedHit(float(t_hit), p.copy(), v.copy(), r.q.copy(), r.qd.copy(),
                           sol.v_WRacket.copy(), sol.n_WRacket.copy(), sol.v_WOut.copy(), target,
-                          stroke.kind, int(ball_index))
+                          stroke.kind, int(ball_index), solution=sol,
+                          comfort=None if comfort is stroke.comfort else comfort,
+                          weights=None if weights is None else np.asarray(weights, dtype=float))

@@ -49,12 +49,13 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from tabletennis.errors import ConfigError
+from tabletennis.planning.clearance import ClearanceConfig, TableClearance
 from tabletennis.planning.config import StageMachineConfig
 from tabletennis.planning.limits import Feasibility
 from tabletennis.planning.planner import (PLANNED_HIT_SIZE, PlannedHit, Refusal,
                                           first_acceptable)
 from tabletennis.planning.strokes import READY, STROKES, stroke_for
-from tabletennis.quintic import Segment, min_peak_final_acceleration
+from tabletennis.quintic import Segment, Segments, min_peak_final_acceleration
 
 _EPS = 1e-9   # s: comparisons of times tolerate rounding (1.5 - 1.15 > 0.35 in floats)
 
@@ -80,6 +81,8 @@ class Plan:
     last_reason: str = ""
     refused: tuple[tuple[float, str], ...] = ()   # (time, reason) of the last 32 refusals
     failed_replan: tuple | None = None   # the prediction of the last failed re-plan (not retried)
+    safety_stops: int = 0            # safety stops so far (StageMachineConfig.safety_margin)
+    stop_until: float = -np.inf      # the last safety stop's motion runs until then (not re-checked)
 
     def __deepcopy__(self, memo) -> "Plan":
         # Drake clones abstract state (by deepcopy for Python values) before every unrestricted
@@ -107,6 +110,9 @@ class StageMachine(LeafSystem):
         self.limits = planner.limits
         self.feasibility = Feasibility(config.feasibility, planner.limits,
                                        scene=planner.model.scene)
+        # The planner's own table check when it has one (HitPlanner's IK), else the defaults'.
+        self.clearance = getattr(getattr(planner, "ik", None), "clearance", None) or TableClearance(
+            ClearanceConfig(), scene=planner.model.scene)
         self.valid_input = self.DeclareVectorInputPort("valid", 1)
         self.t_hit_input = self.DeclareVectorInputPort("t_hit", 1)
         self.p_WHit_input = self.DeclareVectorInputPort("p_WHit", 3)
@@ -199,7 +205,7 @@ class StageMachine(LeafSystem):
             prediction = (float(self.t_hit_input.Eval(context)[0]),
                           np.array(self.p_WHit_input.Eval(context)),
                           np.array(self.v_WHit_input.Eval(context)))
-        new_stage, new_plan = self.step(t, stage, plan, prediction)
+        new_stage, new_plan = self.guard(t, *self.step(t, stage, plan, prediction))
         state.get_mutable_abstract_state(self._stage_index).set_value(new_stage)
         state.get_mutable_abstract_state(self._plan_index).set_value(new_plan)
 
@@ -320,9 +326,59 @@ class StageMachine(LeafSystem):
 
     def _to_rest(self, t: float, plan: Plan, reason: str) -> Plan:
         q, qd, qdd = plan.segment.at(t)
-        seg, _ = self._fit_rest(t, q, qd, qdd, self.rest, self.config.return_duration)
+        seg = self._rest_motion(t, q, qd, qdd, self.rest, self.config.return_duration)
         return replace(plan, segment=seg, t_stage_start=t, hit=None,
                        last_reason=reason or plan.last_reason)
+
+    def _rest_motion(self, t0: float, q, qd, qdd, goal, nominal: float):
+        """The quickest feasible motion from (q, qd, qdd) at t0 to `goal` at rest (`_fit_rest`) that
+        keeps the arm and the blade clear of the table (planning/clearance.py): the direct quintic,
+        else by way of a posture with the blade lifted (ClearanceConfig.rise, then twice that). If
+        none is clear, the direct one (the safety stop, `guard`, still watches it)."""
+        direct, why = self._fit_rest(t0, q, qd, qdd, goal, nominal)
+        if why or not self.clearance.segment_violation(direct):
+            return direct
+        rise = self.clearance.config.rise
+        for r in (rise, 2.0 * rise):
+            via = self.clearance.lift(q, r)
+            up, why_up = self._fit_rest(t0, q, qd, qdd, via, 0.5 * nominal)
+            if why_up or self.clearance.segment_violation(up):
+                continue
+            down, why_down = self._fit_rest(up.t1, via, 0.0, 0.0, goal, nominal)
+            if not why_down and not self.clearance.segment_violation(down):
+                return Segments((up, down))
+        return direct
+
+    def guard(self, t: float, stage: Stage, plan: Plan) -> tuple[Stage, Plan]:
+        """The safety stop (thesis 3.3.1; StageMachineConfig.safety_margin, safety_lookahead): if
+        the desired posture ahead brings the arm's shapes within the margin of the table, or the next one puts a joint past the model's position limits, the arm stops, lifts
+        the blade and returns to rest (the finishing stage: no new stroke starts until it is
+        there)."""
+        if t < plan.stop_until:
+            return stage, plan
+        q_next = plan.segment.at(t + self.config.period)[0]
+        lim = self.clearance.limits   # the model's own limits (the planner plans inside them)
+        why = ""
+        if np.any(q_next < lim.q_lo - 1e-6) or np.any(q_next > lim.q_hi + 1e-6):
+            j = int(np.argmax(np.maximum(lim.q_lo - q_next, q_next - lim.q_hi)))
+            why = f"joint {j + 1} would pass its position limit ({q_next[j]:+.3f} rad)"
+        else:
+            q_ahead = plan.segment.at(t + self.config.safety_lookahead)[0]
+            distance = self.clearance.distance(q_ahead, within=self.config.safety_margin)
+            if distance < self.config.safety_margin:
+                why = (f"the arm would come within {1000 * distance:.0f} mm of the table "
+                       f"(margin {1000 * self.config.safety_margin:.0f} mm)")
+        if not why:
+            return stage, plan
+        q, qd, qdd = plan.segment.at(t)
+        reason = f"safety stop at t = {t:.3f} s: {why}"
+        up = self._rest_motion(t, q, qd, qdd, self.clearance.lift(q), self.config.period)
+        back = self._rest_motion(up.t1, *up.end(), self.rest, self.config.return_duration)
+        seg = Segments(tuple(getattr(up, "parts", (up,))) + tuple(getattr(back, "parts", (back,))))
+        return Stage.FINISHING, replace(plan, segment=seg, t_stage_start=t, hit=None,
+                                        safety_stops=plan.safety_stops + 1, stop_until=seg.t1,
+                                        last_reason=reason,
+                                        refused=(plan.refused + ((t, reason),))[-32:])
 
     def _refuse(self, t: float, plan: Plan, t_hit: float, reason: str, stage: Stage) -> Plan:
         plan = replace(plan, refused_t_hit=t_hit, refusals=plan.refusals + 1,

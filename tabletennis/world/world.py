@@ -75,6 +75,7 @@ class World:
         self.plant.Finalize()
         self._geometry = collision_geometry_ids(self.plant, self.handles)
         self._configure_contact()
+        self._filter_racket_and_links()
         inspector = self.scene_graph.model_inspector()
         blade_shape = inspector.GetShape(self._geometry["racket_blade"])
         self.blade = BladeGeometry(radius=blade_shape.radius(), thickness=blade_shape.length())
@@ -156,6 +157,22 @@ class World:
         return 2.0 * self._half_step
 
     # Building -------------------------------------------------------------------------------------
+    def _arm_link_geometries(self) -> list:
+        out = []
+        for body_index in self.plant.GetBodyIndices(self.handles.wam):
+            out += self.plant.GetCollisionGeometriesForBody(self.plant.get_body(body_index))
+        return out
+
+    def _filter_racket_and_links(self) -> None:
+        """The blade and the arm's links never meet in the plant (their contact would be the arm's
+        own stiff collision, no part of the game): in both modes. Whether a planned motion keeps the
+        blade clear of the links is the planner's to check and the evaluation's to report
+        (evaluation/contacts.py), not a force the plant should invent."""
+        self.scene_graph.collision_filter_manager().Apply(
+            CollisionFilterDeclaration().ExcludeBetween(
+                GeometrySet(self._geometry["racket_blade"]),
+                GeometrySet(self._arm_link_geometries())))
+
     def _configure_contact(self) -> None:
         g = self._geometry
         source = self.plant.get_source_id()
@@ -174,13 +191,9 @@ class World:
             self.scene_graph.AssignRole(source, g[name], props, RoleAssign.kReplace)
         # The ball meets the racket's blade, never the arm's links: the same in both modes (the event
         # engine knows only the blade), and no stiff default contact for the integrator.
-        arm_geometries = []
-        for body_index in self.plant.GetBodyIndices(self.handles.wam):
-            arm_geometries += self.plant.GetCollisionGeometriesForBody(
-                self.plant.get_body(body_index))
         self.scene_graph.collision_filter_manager().Apply(
             CollisionFilterDeclaration().ExcludeBetween(GeometrySet(g["ball"]),
-                                                        GeometrySet(arm_geometries)))
+                                                        GeometrySet(self._arm_link_geometries())))
 
     def finalize(self, q0=None, v0=None) -> None:
         """Builds the diagram and the simulator; the arm starts at (q0, v0) (the model's zero pose if

@@ -31,8 +31,7 @@ def _loop(config: WorldConfig, prediction):
     b.Connect(world.arm_state_output, sm.arm_state_input)
     b.Connect(sm.desired_state_output, ctrl.desired_state_input)
     b.Connect(sm.desired_acceleration_output, ctrl.desired_acceleration_input)
-    world.finalize()
-    world.set_arm_state(READY)
+    world.finalize(READY)
     return world, sm
 
 

@@ -438,3 +438,19 @@ def test_misuse_of_the_builders_is_reported():
     finalized.Finalize()
     with pytest.raises(TableTennisError, match="finalized"):
         models.add_arm_only(finalized)
+
+
+def test_the_blade_and_the_arm_links_are_filtered_in_the_plant_but_not_from_the_table():
+    from tabletennis.world.config import WorldConfig
+    from tabletennis.world.world import World
+    for mode in ("event", "compliant"):
+        world = World(WorldConfig(mode=mode))
+        inspector = world.scene_graph.model_inspector()
+        blade = world._geometry["racket_blade"]
+        links = world._arm_link_geometries()
+        assert len(links) >= 8
+        assert all(inspector.CollisionFiltered(blade, g) for g in links)
+        assert not inspector.CollisionFiltered(blade, world._geometry["table"])
+        moving = [g for g in links if "wam_base" not in inspector.GetName(g)]   # base: welded too
+        assert len(moving) == len(links) - 1
+        assert not any(inspector.CollisionFiltered(g, world._geometry["table"]) for g in moving)
