@@ -81,15 +81,18 @@ class AdaptiveStageMachine(StageMachine):
         q, qd, qdd = plan.segment.at(t)
         key = None if path is None else (path.track_id, path.t_estimate)
         if stage is Stage.AWAITING:
-            if path is None or path.track_id == plan.refused_t_hit or key == plan.failed_replan:
+            if path is None or key == plan.failed_replan or (
+                    path.track_id == plan.refused_t_hit and t < plan.retry_after):
                 return stage, plan
             ball_index = plan.ball_index + 1
             best = self.choose(t, q, qd, qdd, path, ball_index)
             if best.hit is None:
-                # Not tried again for this track (refused_t_hit holds the track here).
+                # Tried again for this track (refused_t_hit holds the track here) on a prediction
+                # AdaptiveConfig.retry_period later: an early prediction is the least certain.
                 plan = self._refuse(t, replace(plan, ball_index=ball_index), path.track_id,
                                     best.reason, stage)
-                return Stage.AWAITING, replace(plan, failed_replan=key)
+                return Stage.AWAITING, replace(plan, failed_replan=key,
+                                               retry_after=t + self.adaptive.retry_period)
             return Stage.HITTING, replace(plan, segment=best.segment, t_stage_start=t,
                                           hit=best.hit, ball_index=ball_index, last_reason="",
                                           failed_replan=key)
@@ -98,7 +101,7 @@ class AdaptiveStageMachine(StageMachine):
             if t >= plan.segment.t1 - 1e-9:
                 q1, qd1, qdd1 = plan.segment.end()
                 t0 = plan.segment.t1
-                return Stage.FINISHING, replace(plan, segment=self._finish(t0, q1, qd1, qdd1),
+                return Stage.FINISHING, replace(plan, segment=self._finish(t0, q1, qd1, qdd1)[0],
                                                 t_stage_start=t0)
             inside = (path is not None
                       and path.path.t_start <= hit.t_hit <= path.path.t_end)
@@ -108,6 +111,11 @@ class AdaptiveStageMachine(StageMachine):
                 shape = len(plan.segment.parts) if isinstance(plan.segment, Segments) else None
                 best = self.choose(t, q, qd, qdd, path, hit.ball_index,
                                    like=hit if inside else None, shape=shape)
+                if (best.hit is None and inside
+                        and self._miss(path, hit) > self.adaptive.miss_tolerance):
+                    # Near its old time the ball cannot be met any more, and the old plan would
+                    # miss it: search the whole path again.
+                    best = self.choose(t, q, qd, qdd, path, hit.ball_index)
                 if best.hit is None:
                     return stage, replace(plan, failed_replan=key,
                                           last_reason=f"re-plan kept the old plan: {best.reason}")
@@ -118,19 +126,38 @@ class AdaptiveStageMachine(StageMachine):
             return Stage.AWAITING, self._to_rest(t, replace(plan, hit=None), "")
         return stage, plan
 
-    def _finish(self, t0: float, q1, qd1, qdd1) -> Segment:
-        """The follow-through: on along the hitting velocity (AdaptiveConfig.follow_through, less if
-        that does not fit inside the limits or clear of the table) and to rest, time-scaled to be
-        feasible; failing all, a stop with the blade lifted. It starts from the hit's position and
-        velocity with no acceleration: the stroke's final acceleration (Eq. 5.9's, chosen for the
-        stroke's own peak) carried into a slower stop would swing the arm far past the hit."""
+    def _finish(self, t0: float, q1, qd1, qdd1) -> tuple[Segment, str]:
+        """(segment, '' or why it is not feasible): the follow-through: on along the hitting
+        velocity (AdaptiveConfig.follow_through, less if that does not fit inside the limits or
+        clear of the table) and to rest, time-scaled to be feasible; failing all, a stop with the
+        blade lifted. It starts from the hit's position and velocity with no acceleration: the
+        stroke's final acceleration (Eq. 5.9's, chosen for the stroke's own peak) carried into a
+        slower stop would swing the arm far past the hit."""
         ft = self.adaptive.follow_through
+        why = ""
         for f in (ft, 0.5 * ft, 0.0):
             finish = np.clip(q1 + f * qd1, self.limits.q_lo, self.limits.q_hi)
             seg, why = self._fit_rest(t0, q1, qd1, 0.0, finish, 2.0 * max(f, 0.5 * ft))
-            if not why and not self.clearance.segment_violation(seg):
-                return seg
-        return self._rest_motion(t0, q1, qd1, 0.0, self.clearance.lift(q1), ft)
+            why = why or self.clearance.segment_violation(seg)
+            if not why:
+                return seg, ""
+        return self._rest_motion(t0, q1, qd1, 0.0, self.clearance.lift(q1), ft), why
+
+    def _can_stop(self, hit: PlannedHit) -> str:
+        """'' if the arm can come to rest after the hit inside its limits (`_finish`), else why.
+        A hit with a second of travel left on every joint at its hitting speed is not checked."""
+        lim = self.limits
+        room = np.where(hit.qd_hit > 0, lim.q_hi - hit.q_hit, hit.q_hit - lim.q_lo)
+        if np.all(room >= np.abs(hit.qd_hit) * 1.0):
+            return ""
+        why = self._finish(hit.t_hit, hit.q_hit, hit.qd_hit, 0.0)[1]
+        return f"the follow-through: {why}" if why else ""
+
+    def _miss(self, path, hit: PlannedHit) -> float:
+        """How far the predicted ball at the plan's hitting time is from the plan's hitting point
+        [m]."""
+        p, _ = path.path.sample([hit.t_hit])
+        return float(np.linalg.norm(p[0] - hit.p_WHit))
 
     def _moved(self, path, hit: PlannedHit) -> bool:
         """Whether the prediction of the ball at the planned hitting time moved from the plan's by
@@ -157,7 +184,11 @@ class AdaptiveStageMachine(StageMachine):
             return np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
         times = np.arange(start, fp.t_end, a.fine_step)
         p, v = fp.sample(times)
-        z_lo = self.scene.table_top_z + a.z_clearance
+        # Over the table (and near its end) the ball's centre must be z_clearance above the top;
+        # beyond the end the blade may go lower (z_below_end under the top).
+        top = self.scene.table_top_z
+        beyond = p[:, 1] > self.scene.y_robot_end + a.end_clearance
+        z_lo = np.where(beyond, top - a.z_below_end, top + a.z_clearance)
         ok = ((a.y_range[0] <= p[:, 1]) & (p[:, 1] <= a.y_range[1])
               & (a.x_range[0] <= p[:, 0]) & (p[:, 0] <= a.x_range[1])
               & (p[:, 2] >= z_lo) & (p[:, 2] <= a.z_max) & (v[:, 1] > 0.0))
@@ -215,12 +246,14 @@ class AdaptiveStageMachine(StageMachine):
 
     def _first_clear(self, choices: list[_Choice]) -> _Choice:
         """The first of the choices (least cost first) whose motion keeps the arm and the blade
-        clear of the table and of each other (planning/clearance.py), else why the best is not."""
+        clear of the table and of each other (planning/clearance.py), and after whose hit the arm
+        can stop inside its limits, else why the best is not."""
         reason = ""
         for ch in choices:
             names = ("the approach", "the stroke")[-len(ch.segment.parts):]
             clash = next((f"{n}: {w}" for n, w in ((n, self._table_clash(seg)) for n, seg in
                                                    zip(names, ch.segment.parts)) if w), "")
+            clash = clash or self._can_stop(ch.hit)
             if not clash:
                 return ch
             reason = reason or clash

@@ -54,6 +54,7 @@ class StageMachineConfig:
         the table, or the next one put a joint beyond the model's position
         limits, the machine stops the arm, lifts the blade and returns to rest. The lookahead
         leaves the stop time to brake (every plan is checked beforehand; this is the backstop).
+        The table is checked every safety_period [s], the joint limits every update.
     """
 
     period: float = 0.002
@@ -71,10 +72,12 @@ class StageMachineConfig:
     feasibility: FeasibilityConfig = field(default_factory=FeasibilityConfig)
     safety_margin: float = 0.005
     safety_lookahead: float = 0.03
+    safety_period: float = 0.01
 
     def __post_init__(self) -> None:
         require_nonnegative("StageMachineConfig", safety_margin=self.safety_margin,
                             safety_lookahead=self.safety_lookahead)
+        require_positive("StageMachineConfig", safety_period=self.safety_period)
         require_positive("StageMachineConfig", period=self.period,
                          preparation_duration=self.preparation_duration,
                          hitting_duration_min=self.hitting_duration_min,
@@ -98,8 +101,10 @@ class AdaptiveConfig:
     """Where and when the adaptive player may meet the ball. Lengths m (world frame), times s.
 
     y_range, x_range: the region of the ball's centre at the hit (behind and around the robot's end
-        of the table: the reachable region of the WAM's workspace, y -0.6 .. 0.1);
-    z_clearance: the ball's centre at least this far above the table's top at the hit;
+        of the table: the reachable region of the WAM's workspace, y -0.8 .. 0.1);
+    z_clearance: the ball's centre at least this far above the table's top at the hit, over the
+        table and up to end_clearance beyond its end; further back, at least z_below_end below the
+        top (the blade can meet a ball that has dropped past the table's end);
     z_max: and at most this high (world z);
     min_lead: the earliest hit after now;
     coarse_step, fine_step: the search's spacing of candidate hitting times;
@@ -108,12 +113,19 @@ class AdaptiveConfig:
     stroke_duration: the stroke from rest to the hit (the thesis's hitting stage, 0.25-0.35 s);
         before it the arm approaches the stroke's start posture and waits there at rest;
     min_approach: with less time than this before the stroke, the stroke starts from where the arm
-        is (one quintic to the hit).
+        is (one quintic to the hit);
+    retry_period: a refused ball is tried again on the first prediction this long after the
+        refusal (until none of its path is left to meet);
+    miss_tolerance: when a re-plan near the planned hitting time fails and the ball predicted then
+        is this far from the planned hitting point, the whole path is searched again (the blade's
+        sweet spot is a few cm; the racket-ball offset goal is 3 cm).
     """
 
-    y_range: tuple[float, float] = (-0.6, 0.1)
+    y_range: tuple[float, float] = (-0.8, 0.1)
     x_range: tuple[float, float] = (-0.95, 0.95)
     z_clearance: float = 0.06
+    end_clearance: float = 0.1
+    z_below_end: float = 0.25
     z_max: float = -0.1
     min_lead: float = 0.12
     coarse_step: float = 0.04
@@ -121,12 +133,17 @@ class AdaptiveConfig:
     follow_through: float = 0.12
     stroke_duration: float = 0.3
     min_approach: float = 0.1
+    retry_period: float = 0.05
+    miss_tolerance: float = 0.02
 
     def __post_init__(self) -> None:
+        require_nonnegative("AdaptiveConfig", end_clearance=self.end_clearance,
+                            z_below_end=self.z_below_end)
         require_positive("AdaptiveConfig", min_lead=self.min_lead, coarse_step=self.coarse_step,
                          fine_step=self.fine_step, follow_through=self.follow_through,
                          z_clearance=self.z_clearance, stroke_duration=self.stroke_duration,
-                         min_approach=self.min_approach)
+                         min_approach=self.min_approach, miss_tolerance=self.miss_tolerance,
+                         retry_period=self.retry_period)
         for name in ("y_range", "x_range"):
             lo, hi = getattr(self, name)
             if not lo < hi:

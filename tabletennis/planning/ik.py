@@ -14,10 +14,12 @@ constructor argument in Drake) is removed and added again, which costs a few mic
 Joint velocities at the hit: qd = W_v^-1 J^T (J W_v^-1 J^T)^-1 v_WRacket, the weighted pseudo-inverse
 of the racket centre's translational Jacobian (Eq. 2.7's weighting, with each joint's speed measured in
 units of its limit: W_v = W diag(1 / v_max^2)): the racket velocity with the smallest weighted joint
-speed. If that exceeds a joint's speed limit, the same least-weighted-speed problem is
-solved as a QP with the limits as bounds (the 4-D null space of the 3 x 7 Jacobian often has room). A solution is refused (IKResult.success False, with the reason) when SNOPT
-fails, a constraint is violated beyond its tolerance, a joint speed exceeds its limit, or a link point
-(elbow, wrist, flange, the blade) is over the table below its margin (planning/clearance.py): the planner never executes it.
+speed. If that exceeds a joint's speed limit, the same least-weighted-speed problem is solved as a QP
+with the limits as bounds (the 4-D null space of the 3 x 7 Jacobian often has room). A solution is
+refused (IKResult.success False, with the reason) when SNOPT fails, a constraint is violated beyond
+its tolerance, a joint speed exceeds its limit, or a link's or the blade's shape comes within its
+margin of the table, or the blade within its margin of a link (planning/clearance.py): the planner
+never executes it.
 """
 
 from __future__ import annotations
@@ -74,6 +76,43 @@ class IKConfig:
         require_nonnegative("IKConfig", limit_margin=self.limit_margin)
 
 
+class _Program:
+    """One comfort-posture IK program (module docstring) on a plant, built once: the position
+    constraint's bounds and the cost's coefficients updated in place per solve, the normal
+    constraint replaced. (A variant with Drake's minimum-distance constraint against the table, for
+    the hits whose comfort posture meets it, took 150-380 ms a solve and mostly failed: the table
+    is checked after the solve instead, planning/clearance.py.)"""
+
+    def __init__(self, plant, racket_frame, owner: "HittingIK"):
+        self.plant, self.frame, self.owner = plant, racket_frame, owner
+        self.ik = InverseKinematics(plant, with_joint_limits=False)
+        self.q = self.ik.q()
+        self.prog = self.ik.get_mutable_prog()
+        self.prog.AddBoundingBoxConstraint(owner.q_lo, owner.q_hi, self.q)
+        tol = owner.config.position_tolerance
+        self.position = self.ik.AddPositionConstraint(
+            racket_frame, np.zeros(3), plant.world_frame(), -tol * np.ones(3), tol * np.ones(3))
+        self.normal = None
+        self.cost = self.prog.AddQuadraticErrorCost(owner.W, np.zeros(7), self.q)
+
+    def solve(self, p, n, W, q_com, guess) -> tuple[np.ndarray, str]:
+        """(q, '' or why SNOPT failed)."""
+        tol = self.owner.config.position_tolerance
+        self.position.evaluator().UpdateLowerBound(p - tol)
+        self.position.evaluator().UpdateUpperBound(p + tol)
+        if self.normal is not None:
+            self.prog.RemoveConstraint(self.normal)
+        self.normal = self.ik.AddAngleBetweenVectorsConstraint(
+            self.frame, np.array([0.0, 0.0, 1.0]), self.plant.world_frame(), n, 0.0,
+            self.owner.config.normal_tolerance)
+        self.cost.evaluator().UpdateCoefficients(2 * W, -2 * W @ q_com, float(q_com @ W @ q_com))
+        result = self.owner._solver.Solve(self.prog, guess, None)
+        q = result.GetSolution(self.q)
+        if not result.is_success():
+            return q, f"SNOPT failed: {result.get_solution_result()}"
+        return q, ""
+
+
 @dataclass(frozen=True)
 class IKResult:
     """One solve. q: joint angles (7); success False means refused, `reason` says why."""
@@ -114,21 +153,11 @@ class HittingIK:
         self.W_v = np.diag(np.array(self.config.weights) / self.limits.v_max**2)
         self._Winv = np.linalg.inv(self.W_v)
 
-        self._ik = InverseKinematics(plant, with_joint_limits=False)
-        q = self._ik.q()
-        self._q = q
-        self._prog = self._ik.get_mutable_prog()
-        self._prog.AddBoundingBoxConstraint(self.q_lo, self.q_hi, q)
-        tol = self.config.position_tolerance
-        self._position = self._ik.AddPositionConstraint(
-            arm.racket_frame, np.zeros(3), plant.world_frame(), -tol * np.ones(3),
-            tol * np.ones(3))
-        self._normal = None
-        self._cost = self._prog.AddQuadraticErrorCost(self.W, np.zeros(7), q)
         self._solver = SnoptSolver()
         if not self._solver.available():
             raise TableTennisError("SNOPT is not available in this drake build")
         self.clearance = TableClearance(clearance or ClearanceConfig(), scene=scene)
+        self._program = _Program(plant, arm.racket_frame, self)
 
     # Kinematics helpers -------------------------------------------------------------------------
     def racket_pose(self, q) -> tuple[np.ndarray, np.ndarray]:
@@ -188,21 +217,12 @@ class HittingIK:
             raise ConfigError(f"HittingIK.solve needs finite 3-vectors, got p={p!r}, n={n!r}")
         n = n / np.linalg.norm(n)
         q_com = np.asarray(q_comfort, dtype=float)
-        tol = self.config.position_tolerance
-        self._position.evaluator().UpdateLowerBound(p - tol)
-        self._position.evaluator().UpdateUpperBound(p + tol)
-        if self._normal is not None:
-            self._prog.RemoveConstraint(self._normal)
-        self._normal = self._ik.AddAngleBetweenVectorsConstraint(
-            self.arm.racket_frame, np.array([0.0, 0.0, 1.0]), self.plant.world_frame(), n, 0.0,
-            self.config.normal_tolerance)
         W = self.W if weights is None else np.diag(np.asarray(weights, dtype=float))
-        self._cost.evaluator().UpdateCoefficients(2 * W, -2 * W @ q_com, float(q_com @ W @ q_com))
         guess = q_com if q_guess is None else np.asarray(q_guess, dtype=float)
-        result = self._solver.Solve(self._prog, np.clip(guess, self.q_lo, self.q_hi), None)
-        q = result.GetSolution(self._q)
-        if not result.is_success():
-            return IKResult(False, q, f"SNOPT failed: {result.get_solution_result()}")
+        guess = np.clip(guess, self.q_lo, self.q_hi)
+        q, failure = self._program.solve(p, n, W, q_com, guess)
+        if failure:
+            return IKResult(False, q, failure)
         return self.check(q, p, n, v_WRacket)
 
     def solve_from(self, p_WHit, n_WRacket, q_comfort, guesses, v_WRacket=None,

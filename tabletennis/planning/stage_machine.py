@@ -83,6 +83,7 @@ class Plan:
     failed_replan: tuple | None = None   # the prediction of the last failed re-plan (not retried)
     safety_stops: int = 0            # safety stops so far (StageMachineConfig.safety_margin)
     stop_until: float = -np.inf      # the last safety stop's motion runs until then (not re-checked)
+    retry_after: float = -np.inf     # a refused ball is tried again from then on (adaptive player)
 
     def __deepcopy__(self, memo) -> "Plan":
         # Drake clones abstract state (by deepcopy for Python values) before every unrestricted
@@ -350,24 +351,26 @@ class StageMachine(LeafSystem):
         return direct
 
     def guard(self, t: float, stage: Stage, plan: Plan) -> tuple[Stage, Plan]:
-        """The safety stop (thesis 3.3.1; StageMachineConfig.safety_margin, safety_lookahead): if
-        the desired posture ahead brings the arm's shapes within the margin of the table, or the next one puts a joint past the model's position limits, the arm stops, lifts
-        the blade and returns to rest (the finishing stage: no new stroke starts until it is
-        there)."""
+        """The safety stop (thesis 3.3.1; StageMachineConfig.safety_margin, safety_lookahead,
+        safety_period): if the next desired posture puts a joint past the model's position limits
+        (checked every update), or the one safety_lookahead ahead brings the arm's shapes within the
+        margin of the table (every safety_period), the arm stops, lifts the blade and returns to
+        rest (the finishing stage: no new stroke starts until it is there)."""
+        c = self.config
         if t < plan.stop_until:
             return stage, plan
-        q_next = plan.segment.at(t + self.config.period)[0]
+        q_next = plan.segment.at(t + c.period)[0]
         lim = self.clearance.limits   # the model's own limits (the planner plans inside them)
         why = ""
         if np.any(q_next < lim.q_lo - 1e-6) or np.any(q_next > lim.q_hi + 1e-6):
             j = int(np.argmax(np.maximum(lim.q_lo - q_next, q_next - lim.q_hi)))
             why = f"joint {j + 1} would pass its position limit ({q_next[j]:+.3f} rad)"
-        else:
-            q_ahead = plan.segment.at(t + self.config.safety_lookahead)[0]
-            distance = self.clearance.distance(q_ahead, within=self.config.safety_margin)
-            if distance < self.config.safety_margin:
+        elif round(t / c.period) % max(1, round(c.safety_period / c.period)) == 0:
+            q_ahead = plan.segment.at(t + c.safety_lookahead)[0]
+            distance = self.clearance.distance(q_ahead, within=c.safety_margin)
+            if distance < c.safety_margin:
                 why = (f"the arm would come within {1000 * distance:.0f} mm of the table "
-                       f"(margin {1000 * self.config.safety_margin:.0f} mm)")
+                       f"(margin {1000 * c.safety_margin:.0f} mm)")
         if not why:
             return stage, plan
         q, qd, qdd = plan.segment.at(t)
