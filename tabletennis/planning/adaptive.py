@@ -85,7 +85,8 @@ class AdaptiveStageMachine(StageMachine):
                     path.track_id == plan.refused_t_hit and t < plan.retry_after):
                 return stage, plan
             ball_index = plan.ball_index + 1
-            best = self.choose(t, q, qd, qdd, path, ball_index)
+            retry = path.track_id == plan.refused_t_hit
+            best = self.choose(t, q, qd, qdd, path, ball_index, attempts=1 if retry else None)
             if best.hit is None:
                 # Tried again for this track (refused_t_hit holds the track here) on a prediction
                 # AdaptiveConfig.retry_period later: an early prediction is the least certain.
@@ -208,17 +209,24 @@ class AdaptiveStageMachine(StageMachine):
         time; else the single quintic)."""
         feasible: list[_Choice] = []
         failed = _Choice(math.inf, None, None, "")
+        # (comfort posture, weights, first IK start, number of IK starts)
         if like is not None:
-            variants = ((like.comfort, like.weights, like.q_hit),)
+            variants = ((like.comfort, like.weights, like.q_hit, 2),)
         else:
-            variants = ((None, None, q_guess), (q, self._travel_weights, q))
-        for comfort, weights, guess in variants:
+            variants = ((None, None, q_guess, 2), (q, self._travel_weights, q, 1))
+        solution = None
+        for comfort, weights, guess, starts in variants:
             planned = self.planner.plan_for(target, t_hit, p, v, ball_index, guess,
-                                            comfort=comfort, weights=weights, warm=warm)
+                                            comfort=comfort, weights=weights, warm=warm,
+                                            solution=solution, starts=starts)
             if isinstance(planned, Refusal):
                 if not failed.reason:
                     failed = _Choice(math.inf, None, None, planned.reason)
+                if planned.solution is None:
+                    break   # no return from here for this target, whatever the posture
+                solution = planned.solution
                 continue
+            solution = planned.solution
             motions = self.motions_to(t, q, qd, qdd, planned)
             if shape is not None:
                 motions = [m for m in motions if len(m.parts) == shape] or motions[:1]
@@ -287,9 +295,12 @@ class AdaptiveStageMachine(StageMachine):
         (planning/clearance.py)."""
         return self.clearance.segment_violation(seg)
 
-    def choose(self, t, q, qd, qdd, path, ball_index, *, like=None, shape=None) -> _Choice:
+    def choose(self, t, q, qd, qdd, path, ball_index, *, like=None, shape=None,
+               attempts=None) -> _Choice:
         """The feasible hit of least cost (module docstring). like: the plan being re-planned: only
-        its hitting time (in its way (`_evaluate`), then in any) and its neighbours."""
+        its hitting time (in its way (`_evaluate`), then in any) and its neighbours. attempts: at
+        most this many of the strategy's draws (HitPlanner.target_attempts if None; a retry of a
+        refused ball takes one)."""
         a = self.adaptive
         times, ps, vs = self.candidate_times(t, path)
         if times.size == 0:
@@ -297,7 +308,7 @@ class AdaptiveStageMachine(StageMachine):
                            "no point of the predicted path lies in the reachable region after the "
                            "bounce")
         reasons: dict[str, int] = {}
-        for attempt in range(self.planner.target_attempts):
+        for attempt in range(attempts or self.planner.target_attempts):
             target = self.planner.strategy.choose(ball_index, attempt)
 
             def tried(k, guess, **kw) -> list[_Choice]:

@@ -114,8 +114,8 @@ class AdaptiveConfig:
         before it the arm approaches the stroke's start posture and waits there at rest;
     min_approach: with less time than this before the stroke, the stroke starts from where the arm
         is (one quintic to the hit);
-    retry_period: a refused ball is tried again on the first prediction this long after the
-        refusal (until none of its path is left to meet);
+    retry_period: a refused ball is tried again (with the strategy's first draw only) on the first
+        prediction this long after the refusal (until none of its path is left to meet);
     miss_tolerance: when a re-plan near the planned hitting time fails and the ball predicted then
         is this far from the planned hitting point, the whole path is searched again (the blade's
         sweet spot is a few cm; the racket-ball offset goal is 3 cm).
@@ -133,7 +133,7 @@ class AdaptiveConfig:
     follow_through: float = 0.12
     stroke_duration: float = 0.3
     min_approach: float = 0.1
-    retry_period: float = 0.05
+    retry_period: float = 0.1
     miss_tolerance: float = 0.02
 
     def __post_init__(self) -> None:

@@ -111,6 +111,7 @@ def restart_guesses(kind: StrokeKind) -> list[np.ndarray]:
 @dataclass(frozen=True)
 class Refusal:
     reason: str
+    solution: HitSolution | None = None   # the hit's solve, when it was the IK that refused
 
 
 def first_acceptable(candidates: Iterable["PlannedHit | Refusal"],
@@ -188,29 +189,37 @@ class HitPlanner:
 
     def plan_for(self, target: Target, t_hit: float, p: np.ndarray, v: np.ndarray,
                  ball_index: int, q_guess=None, comfort=None,
-                 weights=None, warm: PlannedHit | None = None) -> PlannedHit | Refusal:
+                 weights=None, warm: PlannedHit | None = None,
+                 solution: HitSolution | None = None,
+                 starts: int | None = None) -> PlannedHit | Refusal:
         """The hit of one target for the ball at p with velocity v at t_hit (no hitting-plane
         check: a player that chooses its own hitting point calls this). comfort: the posture the
         IK's cost pulls towards (the stroke's comfort posture if None; the adaptive player passes
         where the arm is, for the least motion to the hit); weights: the IK cost's weights then.
         warm: a plan from a nearby hitting point; its hitting-point solve starts this one's when it
-        aimed at the same target."""
-        start = (warm.solution if warm is not None and same_target(warm.target, target)
-                 else None)
-        try:
-            sol = solve_hit(p, v, target, self.model, self.hit_config, warm=start)
-        except NoHitSolution as e:
-            return Refusal(f"no return: {e}")
+        aimed at the same target. solution: this very hit's solve, done already (another comfort
+        posture for the same ball and target). starts: at most this many IK starts (q_guess, then
+        the strokes' comfort postures; all if None)."""
+        if solution is not None:
+            sol = solution
+        else:
+            start = (warm.solution if warm is not None and same_target(warm.target, target)
+                     else None)
+            try:
+                sol = solve_hit(p, v, target, self.model, self.hit_config, warm=start)
+            except NoHitSolution as e:
+                return Refusal(f"no return: {e}")
         stroke = stroke_for(p)
         # The blade centre sits behind the ball's centre by the contact distance, so that the ball
         # touches the blade's face as its centre reaches x_hp (at t_hit).
         p_WRacket = p - self.contact_distance * sol.n_WRacket
         guesses = ([] if q_guess is None else [q_guess]) + restart_guesses(stroke.kind)
+        guesses = guesses[:starts] if starts else guesses
         comfort = stroke.comfort if comfort is None else np.asarray(comfort, dtype=float)
         r = self.ik.solve_from(p_WRacket, sol.n_WRacket, comfort, guesses,
                                v_WRacket=sol.v_WRacket, weights=weights)
         if not r.success:
-            return Refusal(f"IK refused: {r.reason}")
+            return Refusal(f"IK refused: {r.reason}", sol)
         return PlannedHit(float(t_hit), p.copy(), v.copy(), r.q.copy(), r.qd.copy(),
                           sol.v_WRacket.copy(), sol.n_WRacket.copy(), sol.v_WOut.copy(), target,
                           stroke.kind, int(ball_index), solution=sol,
