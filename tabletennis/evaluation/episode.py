@@ -22,7 +22,8 @@ step), never from inside the player. Row fields (all SI, world frame):
     began), max_joint_speed_ratio and max_joint_torque_ratio (largest |v| / v_max and |tau| / tau_max
     over the episode, any joint), arm_table_depth_m and racket_link_depth_m (how deep the arm went
     into the table and the blade into the arm's links, on the geometry: contacts.py; 0 when clear),
-    safety_stops, serve (the launch state, and the reference model's crossings of the robot's end
+    safety_stops, audit (serves not hit: whether any motion could have returned it, audit.py),
+    serve (the launch state, and the reference model's crossings of the robot's end
     plane and of the hitting plane), sim_s, wall_s.
 
 With `trajectories=True` the episode also returns the arrays of `trajectory_arrays` (the layout of
@@ -41,6 +42,7 @@ from pydrake.systems.primitives import LogVectorOutput
 from tabletennis.ball.model import BallState
 from tabletennis.config import require_positive
 from tabletennis.errors import ConfigError
+from tabletennis.evaluation.audit import audit_serve
 from tabletennis.evaluation.contacts import ArmContacts
 from tabletennis.evaluation.outcome import Result, classify, racket_ball_offset
 from tabletennis.perception.predictor import PredictionStatus
@@ -60,11 +62,13 @@ PLAYERS = {"biomimetic": add_biomimetic_player, "adaptive": add_adaptive_player}
 @dataclass(frozen=True)
 class EpisodeConfig:
     """lead: s from the episode's start to the launch (the arm waits at rest); max_duration: s after
-    the launch at most; check_period: s simulated between checks of the outcome."""
+    the launch at most; check_period: s simulated between checks of the outcome; audit: bound, for
+    each serve not hit, whether any motion could have returned it (audit.py)."""
 
     lead: float = 0.05
     max_duration: float = 5.0
     check_period: float = 0.02
+    audit: bool = True
 
     def __post_init__(self) -> None:
         require_positive("EpisodeConfig", lead=self.lead, max_duration=self.max_duration,
@@ -151,6 +155,8 @@ class Session:
                            sm.refusals_output.Eval(smc), self._no_stroke())
         row = self._row(index, seeds.seed, serve, t_launch, outcome)
         row["safety_stops"] = int(sm.plan(smc).safety_stops)
+        row["audit"] = (audit_serve(serve, self.player.planner, self.player.waiting_posture)
+                        if cfg.audit and outcome.result is not Result.HIT else None)
         crossing = predict_crossing(serve.launch, world.ball_model, self.scenario.planner.plane)
         row["serve"]["p_WHittingPlane"] = None if crossing is None else _list(crossing.p_WHit)
         row["sim_s"] = round(world.time, 6)

@@ -92,6 +92,14 @@ def summary(rows: list[dict], *, wall_s: float | None = None, workers: int = 1) 
         "max_racket_link_depth_m": max((r.get("racket_link_depth_m", 0.0) for r in ok),
                                        default=0.0),
         "safety_stops": sum(r.get("safety_stops", 0) for r in ok),
+        # The reachability audit (audit.py) of the serves not hit: the share of all serves no motion
+        # within the limits could have returned, and of those not hit that a motion could have.
+        "unreachable_rate": (sum(bool(r.get("audit")) and not r["audit"]["reachable"]
+                                 for r in ok) / n) if n else 0.0,
+        "not_hit_but_reachable_rate": (sum(bool(r.get("audit")) and r["audit"]["reachable"]
+                                           for r in ok) / n) if n else 0.0,
+        "unreachable_binding": dict(Counter(r["audit"]["binding"] for r in ok
+                                            if r.get("audit") and not r["audit"]["reachable"])),
         "wall_s_per_serve": wall_s / n if n else None,
         "refusal_reasons": dict(Counter(reason_kind(r.get("reason")) for r in refused)),
         "first_touch": dict(Counter(r.get("first_touch") for r in hits)),
@@ -132,7 +140,10 @@ def table(s: dict, *, true_state: bool = False) -> str:
              f"{'<= 1':>10s}",
              f"{'serves touching the table':34s} {s.get('serves_touching_table', 0):>10d} "
              f"{'0':>10s}",
-             f"{'safety stops':34s} {s.get('safety_stops', 0):>10d}"]
+             f"{'safety stops':34s} {s.get('safety_stops', 0):>10d}",
+             f"{'no motion could return (audit)':34s} {pct(s.get('unreachable_rate')):>10s}",
+             f"{'not hit, reachable (ours to fix)':34s} "
+             f"{pct(s.get('not_hit_but_reachable_rate')):>10s}"]
     if s.get("error_rows"):
         lines.append(f"{'error rows':34s} {s['error_rows']:>10d}")
     if s.get("wall_s_per_serve") is not None:

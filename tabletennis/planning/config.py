@@ -48,6 +48,14 @@ class StageMachineConfig:
         backswing, time-scaled to what the arm can do, has as long as the ball allows (the WAM needs
         1.2 s to turn from READY to the forehand's backswing at J1's speed limit); False keeps the
         thesis's rule, at t_hp <= preparation_duration + hitting_duration_max.
+    backswing: 'hit' (the backswing from the predicted hit's posture and joint velocity, re-aimed
+        while preparing) or 'stroke' (the thesis's fixed backswing of each stroke, turned about J1:
+        stage_machine.StageMachine._backswing).
+    prediction_dropout: the preparation stage goes on through a gap in the predictions this long
+        (the predictor withholds a frame now and then) before it returns to rest.
+    readapt_period, readapt_position: while preparing, the backswing is turned towards the latest
+        prediction's hit again at most this often [s], when the predicted hitting point moved by
+        more than this [m] (0 period: only at the first prediction, the thesis's preparation).
     feasibility: what every segment is checked against before it runs (planning/limits.py).
     safety_margin, safety_lookahead: the safety stop (thesis 3.3.1): when the desired posture
         safety_lookahead [s] ahead would bring the arm's shapes closer than safety_margin [m] to
@@ -69,6 +77,10 @@ class StageMachineConfig:
     replan_velocity: float = 0.02
     adapt_lateral: bool = True
     prepare_early: bool = True
+    backswing: str = "hit"
+    prediction_dropout: float = 0.1
+    readapt_period: float = 0.05
+    readapt_position: float = 0.02
     feasibility: FeasibilityConfig = field(default_factory=FeasibilityConfig)
     safety_margin: float = 0.005
     safety_lookahead: float = 0.03
@@ -76,7 +88,10 @@ class StageMachineConfig:
 
     def __post_init__(self) -> None:
         require_nonnegative("StageMachineConfig", safety_margin=self.safety_margin,
-                            safety_lookahead=self.safety_lookahead)
+                            safety_lookahead=self.safety_lookahead,
+                            prediction_dropout=self.prediction_dropout,
+                            readapt_period=self.readapt_period,
+                            readapt_position=self.readapt_position)
         require_positive("StageMachineConfig", safety_period=self.safety_period)
         require_positive("StageMachineConfig", period=self.period,
                          preparation_duration=self.preparation_duration,
@@ -86,6 +101,9 @@ class StageMachineConfig:
                          return_duration=self.return_duration, replan_cutoff=self.replan_cutoff,
                          replan_position=self.replan_position, replan_time=self.replan_time,
                          replan_velocity=self.replan_velocity)
+        if self.backswing not in ("hit", "stroke"):
+            raise ConfigError(f"StageMachineConfig.backswing must be 'hit' or 'stroke', got "
+                              f"{self.backswing!r}")
         if self.hitting_duration_min > self.hitting_duration_max:
             raise ConfigError(f"StageMachineConfig.hitting_duration_min "
                               f"({self.hitting_duration_min}) exceeds hitting_duration_max "

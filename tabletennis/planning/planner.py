@@ -166,9 +166,11 @@ class HitPlanner:
         return self.ik.limits
 
     def candidates(self, t_hit: float, p_WHit, v_WHit, ball_index: int,
-                   q_guess=None) -> Iterator[PlannedHit | Refusal]:
+                   q_guess=None, stroke: StrokeKind | None = None
+                   ) -> Iterator[PlannedHit | Refusal]:
         """One plan or refusal per strategy draw for the ball's prediction (at most
-        target_attempts; a single refusal when the prediction itself cannot be played)."""
+        target_attempts; a single refusal when the prediction itself cannot be played). stroke:
+        the stroke already chosen for this ball (kept near its region, strokes.stroke_for)."""
         p = np.asarray(p_WHit, dtype=float)
         v = np.asarray(v_WHit, dtype=float)
         if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v)) and np.isfinite(t_hit)):
@@ -180,18 +182,20 @@ class HitPlanner:
             return
         for attempt in range(self.target_attempts):
             yield self.plan_for(self.strategy.choose(ball_index, attempt), t_hit, p, v,
-                                ball_index, q_guess)
+                                ball_index, q_guess, stroke=stroke)
 
     def plan(self, t_hit: float, p_WHit, v_WHit, ball_index: int,
-             q_guess=None) -> PlannedHit | Refusal:
+             q_guess=None, stroke: StrokeKind | None = None) -> PlannedHit | Refusal:
         """The first strategy draw that can be played, or why none can."""
-        return first_acceptable(self.candidates(t_hit, p_WHit, v_WHit, ball_index, q_guess))
+        return first_acceptable(self.candidates(t_hit, p_WHit, v_WHit, ball_index, q_guess,
+                                                stroke))
 
     def plan_for(self, target: Target, t_hit: float, p: np.ndarray, v: np.ndarray,
                  ball_index: int, q_guess=None, comfort=None,
                  weights=None, warm: PlannedHit | None = None,
                  solution: HitSolution | None = None,
-                 starts: int | None = None) -> PlannedHit | Refusal:
+                 starts: int | None = None,
+                 stroke: StrokeKind | None = None) -> PlannedHit | Refusal:
         """The hit of one target for the ball at p with velocity v at t_hit (no hitting-plane
         check: a player that chooses its own hitting point calls this). comfort: the posture the
         IK's cost pulls towards (the stroke's comfort posture if None; the adaptive player passes
@@ -209,7 +213,7 @@ class HitPlanner:
                 sol = solve_hit(p, v, target, self.model, self.hit_config, warm=start)
             except NoHitSolution as e:
                 return Refusal(f"no return: {e}")
-        stroke = stroke_for(p)
+        stroke = stroke_for(p, prefer=stroke)
         # The blade centre sits behind the ball's centre by the contact distance, so that the ball
         # touches the blade's face as its centre reaches x_hp (at t_hit).
         p_WRacket = p - self.contact_distance * sol.n_WRacket

@@ -84,6 +84,9 @@ class Plan:
     safety_stops: int = 0            # safety stops so far (StageMachineConfig.safety_margin)
     stop_until: float = -np.inf      # the last safety stop's motion runs until then (not re-checked)
     retry_after: float = -np.inf     # a refused ball is tried again from then on (adaptive player)
+    t_predicted: float = -np.inf     # when the last prediction came (preparation tolerates gaps)
+    adapted: tuple | None = None     # (time, prediction, its hit's q) the backswing aims at
+    stroke: object = None            # the StrokeKind chosen for the ball being prepared for
 
     def __deepcopy__(self, memo) -> "Plan":
         # Drake clones abstract state (by deepcopy for Python values) before every unrestricted
@@ -218,9 +221,11 @@ class StageMachine(LeafSystem):
         if stage is Stage.AWAITING or stage is Stage.PREPARATION:
             fresh = prediction is not None and abs(prediction[0] - plan.refused_t_hit) > 0.05
             if not fresh:
-                if stage is Stage.PREPARATION:   # the ball was lost: back to rest
+                if stage is Stage.PREPARATION and t - plan.t_predicted > c.prediction_dropout:
+                    # The ball was lost: back to rest.
                     return Stage.AWAITING, self._to_rest(t, plan, "prediction lost")
                 return stage, plan
+            plan = replace(plan, t_predicted=t)
             t_hit, p_hit, v_hit = prediction
             t_hp = t_hit - t
             lead = c.preparation_duration + c.hitting_duration_max
@@ -231,14 +236,16 @@ class StageMachine(LeafSystem):
                                                     f"{c.hitting_duration_min} s", stage)
             if t_hp > c.hitting_duration_max + _EPS:
                 if stage is Stage.PREPARATION:
-                    return stage, plan
+                    return stage, self._readapt(t, plan, prediction, q, qd, qdd)
                 # Awaiting -> Preparation: to the stroke's backswing by the hitting stage's start.
                 stroke = stroke_for(p_hit)
-                backswing = stroke.backswing
+                backswing, q_early = stroke.backswing, None
                 if c.adapt_lateral:
-                    early = self.planner.plan(t_hit, p_hit, v_hit, plan.ball_index + 1)
+                    early = self.planner.plan(t_hit, p_hit, v_hit, plan.ball_index + 1,
+                                              stroke=stroke.kind)
                     if isinstance(early, PlannedHit):
-                        backswing = self._lateral(backswing, early.q_hit[0] - stroke.comfort[0])
+                        backswing = self._backswing(stroke, early)
+                        q_early = early.q_hit
                 t_end = max(t_hit - c.hitting_duration_max, t + 0.5 * c.preparation_duration)
                 seg, why = self._fit_rest(t, q, qd, qdd, backswing, t_end - t)
                 if why:
@@ -246,11 +253,15 @@ class StageMachine(LeafSystem):
                                                                    + 1), t_hit,
                                                         f"the backswing: {why}", stage)
                 return Stage.PREPARATION, replace(plan, segment=seg, t_stage_start=t, hit=None,
-                                                  ball_index=plan.ball_index + 1)
+                                                  ball_index=plan.ball_index + 1,
+                                                  adapted=(t, prediction, q_early),
+                                                  stroke=stroke.kind)
             # The hitting stage starts now.
             ball_index = plan.ball_index + (1 if stage is Stage.AWAITING else 0)
+            kind = plan.stroke if stage is Stage.PREPARATION else None
+            q_early = plan.adapted[2] if stage is Stage.PREPARATION and plan.adapted else None
             planned = first_acceptable(
-                self.planner.candidates(t_hit, p_hit, v_hit, ball_index),
+                self.planner.candidates(t_hit, p_hit, v_hit, ball_index, q_early, stroke=kind),
                 lambda h: self._too_fast(self._hitting_segment(t, t, q, qd, qdd, h)))
             if isinstance(planned, Refusal):
                 return Stage.AWAITING, self._refuse(t, replace(plan, ball_index=ball_index), t_hit,
@@ -275,7 +286,8 @@ class StageMachine(LeafSystem):
                          or self._changed(prediction, plan.failed_replan))):
                 t_hit, p_hit, v_hit = prediction
                 planned = first_acceptable(
-                    self.planner.candidates(t_hit, p_hit, v_hit, hit.ball_index, hit.q_hit),
+                    self.planner.candidates(t_hit, p_hit, v_hit, hit.ball_index, hit.q_hit,
+                                            stroke=hit.stroke),
                     lambda h: self._too_fast(
                         self._hitting_segment(t, plan.t_stage_start, q, qd, qdd, h)))
                 if isinstance(planned, Refusal):
@@ -291,6 +303,43 @@ class StageMachine(LeafSystem):
         if t >= plan.segment.t1 - 1e-9:
             return Stage.AWAITING, self._to_rest(t, replace(plan, hit=None), "")
         return stage, plan
+
+    def _readapt(self, t: float, plan: Plan, prediction, q, qd, qdd) -> Plan:
+        """While preparing: the backswing turned about J1 towards the latest prediction's hit
+        (StageMachineConfig.readapt_period apart, when the prediction moved by more than
+        readapt_position), refitted from the present desired state; the plan unchanged if the new
+        backswing cannot be reached within the limits."""
+        c = self.config
+        if not (c.adapt_lateral and c.readapt_period > 0.0 and plan.adapted is not None):
+            return plan
+        t_last, last, q_last = plan.adapted
+        if t - t_last < c.readapt_period - _EPS or (
+                np.max(np.abs(prediction[1] - last[1])) <= c.readapt_position):
+            return plan
+        t_hit, p_hit, v_hit = prediction
+        stroke = stroke_for(p_hit, prefer=plan.stroke)
+        early = self.planner.plan(t_hit, p_hit, v_hit, plan.ball_index, q_last,
+                                  stroke=stroke.kind)
+        if not isinstance(early, PlannedHit):
+            return replace(plan, adapted=(t, prediction, q_last))
+        backswing = self._backswing(stroke, early)
+        t_end = max(t_hit - c.hitting_duration_max, t + c.period)
+        seg, why = self._fit_rest(t, q, qd, qdd, backswing, t_end - t)
+        if why:
+            return replace(plan, adapted=(t, prediction, q_last))
+        return replace(plan, segment=seg, adapted=(t, prediction, early.q_hit), stroke=stroke.kind)
+
+    def _backswing(self, stroke, early: PlannedHit) -> np.ndarray:
+        """The backswing towards a predicted hit (StageMachineConfig.backswing): 'stroke', the
+        stroke's fixed backswing turned about J1 by the hit's J1 offset from the stroke's comfort
+        posture (the thesis's lateral displacement); 'hit', back from the hit along its joint
+        velocity by what a constant acceleration from rest covers in the hitting stage (half of
+        qd_hit t_hs), inside the limits: the WAM turns J1 at 2.39 rad/s at most, too slow for a
+        fixed posture's offset from most hits in 0.25-0.35 s."""
+        if self.config.backswing == "stroke":
+            return self._lateral(stroke.backswing, early.q_hit[0] - stroke.comfort[0])
+        T = self.config.hitting_duration_max
+        return np.clip(early.q_hit - 0.5 * T * early.qd_hit, self.limits.q_lo, self.limits.q_hi)
 
     def _hitting_segment(self, t: float, t_start: float, q, qd, qdd, hit: PlannedHit) -> Segment:
         t_end = t_start + self.config.hitting_duration(hit.t_hit - t_start)

@@ -100,11 +100,26 @@ FOREHAND_WIDE_BELOW = -0.30
 BACKHAND_FROM = 0.0
 
 
-def stroke_for(p_WHit) -> Stroke:
-    """The stroke whose region of the hitting plane holds the hitting point."""
+#: A stroke already chosen for a ball is kept while its hitting point stays within this much of
+#: the stroke's region [m]: a prediction wavering across a boundary would otherwise swap strokes
+#: whose postures differ by up to 2.7 rad at J1 (forehand / backhand at x = 0).
+STROKE_HYSTERESIS = 0.15
+
+_REGIONS = {StrokeKind.FOREHAND_WIDE: (-np.inf, FOREHAND_WIDE_BELOW),
+            StrokeKind.FOREHAND: (FOREHAND_WIDE_BELOW, BACKHAND_FROM),
+            StrokeKind.BACKHAND: (BACKHAND_FROM, np.inf)}
+
+
+def stroke_for(p_WHit, prefer: StrokeKind | None = None) -> Stroke:
+    """The stroke whose region of the hitting plane holds the hitting point; `prefer` (the stroke
+    already chosen for this ball) while the point is within STROKE_HYSTERESIS of its region."""
     p = np.asarray(p_WHit, dtype=float)
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise ConfigError(f"stroke_for needs a finite hitting point (3,), got {p!r}")
+    if prefer is not None:
+        lo, hi = _REGIONS[StrokeKind(prefer)]
+        if lo - STROKE_HYSTERESIS <= p[0] < hi + STROKE_HYSTERESIS:
+            return STROKES[StrokeKind(prefer)]
     if p[0] < FOREHAND_WIDE_BELOW:
         return STROKES[StrokeKind.FOREHAND_WIDE]
     if p[0] < BACKHAND_FROM:

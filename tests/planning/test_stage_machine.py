@@ -41,10 +41,10 @@ class StubPlanner:
         self.refuse = refuse
         self.calls = []
 
-    def candidates(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None):
+    def candidates(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None):
         yield self.plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
 
-    def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None):
+    def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None):
         self.calls.append((t_hit, np.array(p_WHit), ball_index))
         if self.refuse:
             return Refusal("stub refuses")
@@ -56,9 +56,10 @@ class StubPlanner:
 
 
 def _machine(planner=None, **cfg):
-    """The machine with the thesis's stage timing (preparation at t_hp <= t_as + t_hs) unless cfg
-    says otherwise."""
+    """The machine with the thesis's stage timing (preparation at t_hp <= t_as + t_hs) and fixed
+    backswings unless cfg says otherwise."""
     cfg.setdefault("prepare_early", False)
+    cfg.setdefault("backswing", "stroke")
     sm = StageMachine(planner or StubPlanner(), StageMachineConfig(**cfg))
     ctx = sm.CreateDefaultContext()
     sm.arm_state_input.FixValue(ctx, np.concatenate([READY, np.zeros(7)]))
@@ -226,11 +227,14 @@ def test_replanning_stops_100_ms_before_the_impact():
 
 
 def test_lost_prediction_during_preparation_returns_to_rest():
+    """A gap in the predictions shorter than prediction_dropout (0.1 s) is ridden out; a longer one
+    returns the arm to rest."""
     sm, ctx = _machine()
     _predict(sm, ctx, 1.5)
     assert _tick(sm, ctx, 0.8) is Stage.PREPARATION
     _predict(sm, ctx, None)
-    assert _tick(sm, ctx, 0.9) is Stage.AWAITING
+    assert _tick(sm, ctx, 0.88) is Stage.PREPARATION
+    assert _tick(sm, ctx, 0.92) is Stage.AWAITING
     np.testing.assert_allclose(sm.plan(ctx).segment.end()[0], READY, atol=1e-9)
 
 
@@ -281,7 +285,7 @@ def test_refuses_a_hitting_trajectory_beyond_the_joint_speed_limits():
     class FarPlanner(StubPlanner):
         limits = replace(LIMITS, v_max=np.full(7, 2.0), tau_max=np.full(7, np.inf))
 
-        def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None):
+        def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None):
             hit = super().plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
             return replace(hit, q_hit=hit.q_hit + np.array([2.0, 0, 0, 0, 0, 0, 0]))
 
@@ -295,7 +299,7 @@ def test_refuses_a_hitting_trajectory_beyond_the_joint_speed_limits():
 
 def test_backswing_and_finish_turn_about_j1_towards_the_predicted_hit():
     class Turned(StubPlanner):
-        def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None):
+        def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None):
             hit = super().plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
             from dataclasses import replace
             return replace(hit, q_hit=hit.q_hit + np.array([0.3, 0, 0, 0, 0, 0, 0]))
@@ -317,9 +321,32 @@ def test_backswing_and_finish_turn_about_j1_towards_the_predicted_hit():
     np.testing.assert_allclose(sm.plan(ctx).segment.end()[0], stroke.backswing, atol=1e-9)
 
 
+def test_the_backswing_from_the_hit_is_reaimed_as_the_prediction_moves():
+    """backswing='hit': the preparation ends at q_hit - qd_hit t_hs / 2 (at rest), and a prediction
+    that moves by more than readapt_position re-aims it from where the arm is."""
+    planner = StubPlanner()
+    sm, ctx = _machine(planner, backswing="hit")
+    T = sm.config.hitting_duration_max
+    _predict(sm, ctx, 1.5)
+    assert _tick(sm, ctx, 0.8) is Stage.PREPARATION
+    hit = planner.plan(1.5, P_HIT, V_IN, 1)
+    np.testing.assert_allclose(sm.plan(ctx).segment.end()[0], hit.q_hit - 0.5 * T * hit.qd_hit,
+                               atol=1e-9)
+    moved = P_HIT + np.array([0.05, 0.0, 0.0])
+    sm.p_WHit_input.FixValue(ctx, moved)
+    _tick(sm, ctx, 0.81)                        # within readapt_period: unchanged
+    np.testing.assert_allclose(sm.plan(ctx).segment.end()[0], hit.q_hit - 0.5 * T * hit.qd_hit,
+                               atol=1e-9)
+    _tick(sm, ctx, 0.86)
+    again = planner.plan(1.5, moved, V_IN, 1)
+    np.testing.assert_allclose(sm.plan(ctx).segment.end()[0],
+                               again.q_hit - 0.5 * T * again.qd_hit, atol=1e-9)
+    assert sm.plan(ctx).segment.t0 == pytest.approx(0.86)
+
+
 def test_a_failed_replan_keeps_the_plan_and_is_not_retried_for_the_same_prediction():
     class Flaky(StubPlanner):
-        def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None):
+        def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None):
             if self.calls:                      # only the first plan succeeds
                 self.calls.append((t_hit, np.array(p_WHit), ball_index))
                 return Refusal("flaky")
