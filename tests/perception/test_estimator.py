@@ -9,10 +9,12 @@ from pydrake.systems.analysis import Simulator
 from tabletennis.ball.model import BallState
 from tabletennis.errors import ConfigError
 from tabletennis.perception.config import EstimatorConfig, VisionConfig
-from tabletennis.perception.estimator import BallEstimator
-from tabletennis.perception.vision import frame_rng, measure
+from tabletennis.perception.ekf_model import FilterDynamics
+from tabletennis.perception.estimator import BallEstimator, BallFilter, empty_state, estimate_of
+from tabletennis.perception.vision import MeasurementKind, frame_rng, measure
+from tabletennis.world.launcher import Launcher, LauncherConfig
 
-from ..support import thesis_model
+from ..support import SCENE, thesis_model
 
 T = 1.0 / 60.0
 MODEL = thesis_model(max_step=1e-3)
@@ -117,6 +119,86 @@ def test_outliers_are_gated_out_and_do_not_move_the_estimate():
     assert d.out("updates")[0] == before                 # rejected
     assert np.linalg.norm(d.out("x_hat")[:3] - b.p) < 0.01
     assert d.out("has_track")[0] == 1.0 and d.out("track_id")[0] == 1.0
+
+
+def _ball_filter() -> BallFilter:
+    config = EstimatorConfig()
+    return BallFilter(config, FilterDynamics(MODEL.ball, MODEL.impacts.table, SCENE, config.max_step))
+
+
+def _step_and_report(filt: BallFilter, s: np.ndarray, t: float, z) -> tuple[bool, np.ndarray]:
+    """Steps the filter state s (in place) with measurement z at t; (whether z was taken in: the
+    track kept and the estimate moved off the prediction alone, that prediction's x)."""
+    prior = s.copy()
+    filt.step(prior, t, None)
+    track = estimate_of(s)[4]
+    filt.step(s, t, z)
+    x, x_prior = estimate_of(s)[0], estimate_of(prior)[0]
+    return estimate_of(s)[4] == track and not np.array_equal(x, x_prior), x_prior
+
+
+def _launcher_flight(serve, n_after_bounce=15):
+    """The frames (t, true state) of a launcher serve relaunched at t = 0, to n frames past its bounce."""
+    start = BallState.make(0.0, serve.launch.p, serve.launch.v)
+    n = int(MODEL.first_bounce(start).t / T) + n_after_bounce
+    state, frames = start, []
+    for k in range(n):
+        state = MODEL.simulate(state, k * T).final
+        frames.append((k * T, state))
+    return frames
+
+
+def test_good_measurements_are_gated_out_about_as_rarely_as_the_gate_says():
+    # Launcher serves (net cleared, some lobs out of view at their top) seen by a camera that gives
+    # only good measurements, each tracked to 15 frames past its bounce. The 0.999 gate should
+    # reject 0.1 % of them if the filter's covariance is right. Measured: 2 of 3230 (0.06 %); with
+    # the gate halved (d^2 < 8.1) 93 (2.9 %), which this bound catches.
+    filt = _ball_filter()
+    measured = rejected = 0
+    for i, serve in enumerate(Launcher(LauncherConfig(seed=6), model=MODEL).serves(60)):
+        s = empty_state()
+        for k, (t, b) in enumerate(_launcher_flight(serve)):
+            z, kind = measure(b.p, frame_rng(1000 + i, k), CAMERA)
+            z = z if kind is MeasurementKind.GOOD else None
+            if z is None or not estimate_of(s)[2]:
+                filt.step(s, t, z)
+                continue
+            taken, _ = _step_and_report(filt, s, t, z)
+            measured += 1
+            rejected += not taken
+    assert measured > 3000
+    assert rejected / measured < 0.005
+
+
+@pytest.mark.parametrize("serve_index", range(4))
+def test_a_measurement_5_sigma_off_is_rejected_and_one_3_5_sigma_off_is_taken(serve_index):
+    # The gate (0.999, d^2 < 16.3, d < 4.03 sigma of the innovation) sits between the two: the
+    # outliers of the other tests are 8 sigma or more away, which a gate 3x wider still rejects.
+    filt = _ball_filter()
+    R = np.diag(np.square(EstimatorConfig().measurement_std))
+    serve = Launcher(LauncherConfig(seed=6), model=MODEL).serves(serve_index + 1)[-1]
+    frames = _launcher_flight(serve, n_after_bounce=10)
+    bounce_frame = int(MODEL.first_bounce(BallState.make(0.0, serve.launch.p, serve.launch.v)).t / T)
+    checked = {8, 14, bounce_frame + 6, bounce_frame + 9}   # tracked, away from the bounce
+    rng = np.random.default_rng(serve_index)
+    s = empty_state()
+    for k, (t, b) in enumerate(frames):
+        z, _ = measure(b.p, frame_rng(2000 + serve_index, k), CAMERA)
+        if k in checked:
+            assert estimate_of(s)[2], f"no track at frame {k}"
+            prior = s.copy()
+            filt.step(prior, t, None)
+            S = estimate_of(prior)[1][:3, :3] + R
+            L = np.linalg.cholesky(S)
+            for sigmas, expected in ((5.0, False), (3.5, True)):
+                u = rng.normal(size=3)
+                off = estimate_of(prior)[0][:3] + sigmas * L @ (u / np.linalg.norm(u))
+                trial = s.copy()
+                taken, x_prior = _step_and_report(filt, trial, t, off)
+                assert taken is expected, f"{sigmas} sigma at frame {k}: taken {taken}"
+                if not taken:
+                    np.testing.assert_array_equal(estimate_of(trial)[0], x_prior)
+        filt.step(s, t, z)
 
 
 def test_dropouts_and_outliers_do_not_break_the_track():
