@@ -1,4 +1,9 @@
-"""Compliant mode: Drake's own contact holds the thesis's coefficients at typical impact speeds."""
+"""Compliant mode: Drake's own contact holds the thesis's coefficients at typical impact speeds.
+
+Read from the impact records, which in this mode are the plant's states where each contact begins and
+ends (world.ContactMonitor). tests/world/test_plant_coefficients.py measures both modes from plant
+states sampled by the test itself.
+"""
 
 from __future__ import annotations
 
@@ -26,11 +31,3 @@ def test_racket_restitution_at_3_m_s_and_where_compliant_contact_cannot_hold_it(
     # Hunt-Crossley dissipation grows with speed: at 8 m/s the compliant racket is far too soft.
     # This is why event mode is the default for batch work.
     assert racket_restitution(CFG, 8.0).normal < 0.70
-
-
-def test_event_mode_holds_the_coefficients_at_every_speed():
-    cfg = WorldConfig()
-    for speed in (2.0, 8.0, 20.0):
-        assert racket_restitution(cfg, speed).normal == pytest.approx(0.78, abs=1e-9)
-    c = table_bounce(cfg, [0.0, 4.0, -3.0])
-    assert (c.normal, c.tangential) == (pytest.approx(0.92, abs=1e-9), pytest.approx(0.73, abs=1e-9))
