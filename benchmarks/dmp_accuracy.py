@@ -6,6 +6,15 @@ for the three formulations, the Fig. 3.5 peak accelerations for a near-zero ampl
 next to the thesis's numbers. The last line is one JSON object; its "table_3_2" maps each perturbation
 configuration to pos_err_rad and vel_err_rad_s (means at T_f).
 
+What is measured. pos_err_rad / vel_err_rad_s (and the reproduction's final errors) are the DMP's own
+output at T_f against the goal: the *desired* final state, which is what the thesis's Table 3.2
+reports ("mean errors ... in the desired position and velocity"); no robot is in them. Beside them,
+the *executed* errors: the same rollouts played through the world (the WAM with its motors'
+torque-speed envelope) as the inverse-dynamics controller's reference, the joints' state at T_f
+against the goal (primitives/accuracy.py StrokeExecutor), over the first `executed_n` rollouts of
+each configuration, with how many of those are strokes the arm can run at all (planning/limits.py)
+and the largest share of a stroke a motor spent at its torque limit.
+
     .venv/bin/python benchmarks/dmp_accuracy.py [--quick] [--seed 0]
 """
 
@@ -18,7 +27,9 @@ from typing import Callable
 
 import numpy as np
 
-from tabletennis.primitives.accuracy import TABLE_3_2, final_errors, perturbation_errors
+from tabletennis.primitives.accuracy import (TABLE_3_2, Stroke, StrokeExecutor, final_errors,
+                                             goal_change_rollout, perturbation_errors,
+                                             perturbation_trials)
 from tabletennis.primitives.demos import demonstration_library, striking_demonstration
 from tabletennis.primitives.dmp import DmpConfig, Formulation, Regression, learn_primitive, rollout
 
@@ -36,27 +47,36 @@ def run_accuracy(*, quick: bool = False, seed: int = 0, log: Callable[[str], Non
     """Runs every experiment; returns the figures (the JSON of main)."""
     started = time.perf_counter()
     n_demos, n_trials = (4, 40) if quick else (10, 500)
+    n_executed = 8 if quick else 100          # Table 3.2 rollouts per configuration played on the arm
     demos = demonstration_library(n_demos, seed=seed)
     ours = [_learn(d) for d in demos]
     dg, dgd = FIG_3_4_CHANGE
+    executor = StrokeExecutor()
 
     # Reproduction -------------------------------------------------------------------------------
-    rmse, vel_rmse, end_pos, end_vel = [], [], [], []
+    rmse, vel_rmse, end_pos, end_vel, executed = [], [], [], [], []
     for d, p in zip(demos, ours):
         r = rollout(p, dt=float(d.t[1] - d.t[0]))
         rmse.append(np.sqrt(np.mean((r.position - d.position) ** 2)))
         vel_rmse.append(np.sqrt(np.mean((r.velocity - d.velocity) ** 2)))
         end_pos.append(np.abs(r.position[-1] - d.position[-1]).mean())
         end_vel.append(np.abs(r.velocity[-1] - d.velocity[-1]).mean())
+        executed.append(executor.execute(Stroke(r.t, r.position, r.velocity, r.acceleration),
+                                         d.position[-1], d.velocity[-1]))
     reproduction = {"n_demonstrations": n_demos, "rmse_rad": float(np.mean(rmse)),
                     "rmse_rad_max": float(np.max(rmse)), "velocity_rmse_rad_s": float(np.mean(vel_rmse)),
                     "final_pos_err_rad": float(np.mean(end_pos)),
-                    "final_vel_err_rad_s": float(np.mean(end_vel))}
+                    "final_vel_err_rad_s": float(np.mean(end_vel)),
+                    **_executed_figures(executed, prefix="executed_final_")}
     log(f"Reproduction of {n_demos} demonstrations (thesis form, LWR, {ours[0].config.n_basis} basis "
         f"functions): position RMSE {reproduction['rmse_rad']:.2e} rad (max "
         f"{reproduction['rmse_rad_max']:.2e}), velocity RMSE {reproduction['velocity_rmse_rad_s']:.2e} "
         f"rad/s; at T_f {reproduction['final_pos_err_rad']:.2e} rad, "
-        f"{reproduction['final_vel_err_rad_s']:.2e} rad/s")
+        f"{reproduction['final_vel_err_rad_s']:.2e} rad/s (desired: the DMP's output); executed on "
+        f"the arm {reproduction['executed_final_pos_err_rad']:.2e} rad, "
+        f"{reproduction['executed_final_vel_err_rad_s']:.2e} rad/s, "
+        f"{reproduction['executed_final_feasible']} of {n_demos} within the arm's limits, torque "
+        f"limit reached for at most {reproduction['executed_final_max_saturation']:.0%} of a stroke")
 
     # Fig. 3.4 -----------------------------------------------------------------------------------
     demo = demos[0]
@@ -110,6 +130,12 @@ def run_accuracy(*, quick: bool = False, seed: int = 0, log: Callable[[str], Non
         r = perturbation_errors(ours, setup, n_trials=n_trials, seed=trial_seed)
         rk = perturbation_errors(others[Formulation.KOBER], setup, n_trials=n_trials, seed=trial_seed)
         ri = perturbation_errors(others[Formulation.IJSPEERT], setup, n_trials=n_trials, seed=trial_seed)
+        played, desired_same = [], []
+        for p, g, gd in perturbation_trials(ours, setup, n_trials=min(n_executed, n_trials),
+                                            seed=trial_seed):
+            run = goal_change_rollout(p, g, gd)
+            desired_same.append(np.abs(run.position[-1] - g).mean())
+            played.append(executor.execute(run, g, gd))
         table[setup.name] = {
             "pos_err_rad": r.pos_err, "vel_err_rad_s": r.vel_err, "pos_std_rad": r.pos_std,
             "vel_std_rad_s": r.vel_std, "thesis_pos_err_rad": setup.thesis_pos_err,
@@ -118,16 +144,44 @@ def run_accuracy(*, quick: bool = False, seed: int = 0, log: Callable[[str], Non
                                        and r.vel_err <= setup.thesis_vel_err),
             "kober_pos_err_rad": rk.pos_err, "kober_vel_err_rad_s": rk.vel_err,
             "ijspeert_pos_err_rad": ri.pos_err, "ijspeert_vel_err_rad_s": ri.vel_err,
-            "n_rollouts": r.n_rollouts}
+            "n_rollouts": r.n_rollouts,
+            "desired_pos_err_rad_executed_rollouts": float(np.mean(desired_same)),
+            **_executed_figures(played, prefix="executed_")}
         log(f"{setup.name:22s} {r.pos_err:9.5f} ({r.pos_std:.5f}) {setup.thesis_pos_err:7.4f} "
             f"({setup.thesis_pos_std:.4f}) {r.vel_err:8.4f} ({r.vel_std:.4f}) "
             f"{setup.thesis_vel_err:7.4f} ({setup.thesis_vel_std:.4f}) "
             f"{rk.pos_err:9.5f} / {rk.vel_err:7.4f} "
             f"{ri.pos_err:9.5f} / {ri.vel_err:7.4f}")
-    log("(ours: the DMP's own output at T_f, integrated with RK4 at 1 ms; no robot tracking it)")
+    log("(ours: the DMP's own output at T_f, integrated with RK4 at 1 ms, no robot tracking it: the "
+        "thesis's 'desired' final state)")
+    log(f"\nExecuted on the arm (world + inverse-dynamics controller), the first "
+        f"{min(n_executed, n_trials)} rollouts per configuration: mean |error| at T_f")
+    log(f"{'configuration':22s} {'desired rad':>12s} {'executed rad':>13s} {'rad/s':>8s} "
+        f"{'feasible':>9s} {'exec. feasible rad':>19s} {'max at torque limit':>20s}")
+    for name, row in table.items():
+        log(f"{name:22s} {row['desired_pos_err_rad_executed_rollouts']:12.5f} "
+            f"{row['executed_pos_err_rad']:13.5f} {row['executed_vel_err_rad_s']:8.4f} "
+            f"{row['executed_feasible']:4d} / {row['executed_n']:<3d} "
+            f"{_fmt(row['executed_pos_err_rad_feasible'], 19)} {row['executed_max_saturation']:19.0%}")
     return {"benchmark": "dmp_accuracy", "quick": quick, "seed": seed, "table_3_2": table,
             "reproduction": reproduction, "fig_3_4": fig_3_4, "fig_3_5": fig_3_5,
             "runtime_s": time.perf_counter() - started}
+
+
+def _executed_figures(played, *, prefix: str) -> dict:
+    """Means over joints and strokes of the executed errors, how many strokes are feasible as planned,
+    the mean over those alone (None if none), and the largest share of a stroke at a torque limit."""
+    ok = [e for e in played if not e.infeasible]
+    return {f"{prefix}pos_err_rad": float(np.mean([e.position.mean() for e in played])),
+            f"{prefix}vel_err_rad_s": float(np.mean([e.velocity.mean() for e in played])),
+            f"{prefix}n": len(played), f"{prefix}feasible": len(ok),
+            f"{prefix}pos_err_rad_feasible": (float(np.mean([e.position.mean() for e in ok]))
+                                             if ok else None),
+            f"{prefix}max_saturation": float(max(e.saturation.max() for e in played))}
+
+
+def _fmt(x, width: int) -> str:
+    return f"{'-':>{width}s}" if x is None else f"{x:{width}.5f}"
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -1,10 +1,40 @@
-"""Synthetic striking demonstrations: consistent derivatives, at rest at the start, moving at the hit."""
+"""Synthetic striking demonstrations: consistent derivatives, at rest at the start, moving at the hit,
+and strokes the WAM can execute."""
 
 import numpy as np
 import pytest
 
 from tabletennis.errors import DmpError
+from tabletennis.primitives.accuracy import Stroke, StrokeExecutor
 from tabletennis.primitives.demos import demonstration_library, striking_demonstration
+
+
+@pytest.fixture(scope="module")
+def executor():
+    return StrokeExecutor()
+
+
+def _clearance(world, q) -> float:
+    """The smallest distance [m] between two of the world's geometries (the ball's aside) at q."""
+    world.plant.SetPositions(world.plant_context, world.handles.wam, q)
+    query = world.plant.get_geometry_query_input_port().Eval(world.plant_context)
+    inspector = world.scene_graph.model_inspector()
+    return min(r.distance for r in query.ComputeSignedDistancePairwiseClosestPoints(0.5)
+               if "ball" not in inspector.GetName(r.id_A) + inspector.GetName(r.id_B))
+
+
+def test_the_demonstrations_are_strokes_the_wam_can_execute(executor):
+    # Measured (seeds 0-9): at most 59 % of a joint's speed limit and 30 % of the torque its motor
+    # gives; executed, 0.9 mrad and 0.02 rad/s from the goal at worst, no motor at its torque limit;
+    # every link at least 9.7 cm from the table and the arm. (The strokes of an earlier version put
+    # the racket into the table and against the upper arm and ended 0.17-0.22 rad from their goals.)
+    for d in demonstration_library(5, seed=0):
+        e = executor.execute(Stroke(d.t, d.position, d.velocity, d.acceleration),
+                             d.position[-1], d.velocity[-1])
+        assert e.infeasible == ""
+        assert e.position.max() < 5e-3 and e.velocity.max() < 0.05
+        assert e.saturation.max() == 0.0
+        assert min(_clearance(executor.world, q) for q in d.position[::20]) > 0.05
 
 
 def test_analytic_derivatives_match_finite_differences():
