@@ -14,7 +14,10 @@ formulation and integrator from the regression; "mp" is movement_primitives at T
 step earlier, against the target g_f - dt g-dot_f, with the last step's acceleration left out. (Its
 moving target drops its velocity to zero once t > T_f, and its accumulated time 0.5000000000000003 is
 past T_f on the last step, so that one step adds a large acceleration and most of its final velocity
-error.)
+error.) Ours is compared with both movement_primitives rows: `ours_lower_errors_than` names, per row
+of theirs, whether our position and velocity errors are both lower; `ours_lower_errors_than_both` and
+the top-level `..._everywhere` flags need both rows beaten. (Without its last step, movement_primitives'
+velocity error at the demonstrated goal is below ours; its position error stays above.)
 
 movement_primitives is a benchmark-only extra (`pip install movement_primitives`, the `bench` extra of
 pyproject.toml; version 0.9.1 also needs pytransform3d at import time). Without it the script says so
@@ -39,6 +42,7 @@ from tabletennis.primitives.dmp import DmpConfig, Regression, initial_state, lea
 RATE_HZ = 1000.0
 FIG_3_4_CHANGE = (0.15, 0.4)            # rad, rad/s
 RANDOM_POSITION, RANDOM_VELOCITY = (-1.0, 1.0), (-2.0, 2.0)   # Table 3.2's pos[-1,1]+vel[-2,2]
+THEIR_ROWS = ("mp", "mp@T-dt")      # movement_primitives at T_f, and one step before (its artefact out)
 
 
 def _import_movement_primitives():
@@ -160,18 +164,33 @@ def run_comparison(*, quick: bool = False, seed: int = 0, log: Callable[[str], N
                                 "n_rollouts": len(pos)}
                     log(f"{dt:7.3f} {case:18s} {key:8s} {np.mean(pos):12.2e} {np.mean(vel):14.2e} "
                         f"{np.mean(peak):9.1f} {ms:11.2f}")
-            ours, mp = row["ours"], row["mp"]
-            row["ours_lower_errors"] = bool(ours["pos_err_rad"] < mp["pos_err_rad"]
-                                            and ours["vel_err_rad_s"] < mp["vel_err_rad_s"])
+            for name in ("ours", "ours_ls"):
+                row[f"{name}_lower_errors_than"] = {
+                    theirs: _lower(row[name], row[theirs]) for theirs in THEIR_ROWS}
+            row["ours_lower_errors_than_both"] = all(row["ours_lower_errors_than"].values())
             row["ours_at_least_as_fast"] = bool(row["ours"]["rollout_ms"] <= row["mp"]["rollout_ms"])
             results.append(row)
     log("(peak acc: mean over rollouts of max |acceleration|, rad/s^2, movement_primitives' from its "
         "Euler steps; mp@T-dt: one step before T_f, see the module docstring)")
+    everywhere = {f"ours_lower_errors_than_{theirs}_everywhere":
+                  all(r["ours_lower_errors_than"][theirs] for r in results) for theirs in THEIR_ROWS}
+    for theirs in THEIR_ROWS:
+        beaten = [f"{r['dt_s']:.3f} s {r['case']}" for r in results
+                  if not r["ours_lower_errors_than"][theirs]]
+        log(f"ours below {theirs} in position and velocity error: "
+            + ("everywhere" if not beaten else f"not at {', '.join(beaten)}"))
     return {"benchmark": "dmp_vs_movement_primitives", "available": True,
             "movement_primitives_version": version, "quick": quick, "seed": seed,
-            "n_demonstrations": n_demos, "n_basis": n_basis, "results": results,
-            "ours_lower_errors_everywhere": all(r["ours_lower_errors"] for r in results),
+            "n_demonstrations": n_demos, "n_basis": n_basis, "results": results, **everywhere,
+            "ours_lower_errors_than_both_everywhere": all(r["ours_lower_errors_than_both"]
+                                                         for r in results),
             "ours_at_least_as_fast_everywhere": all(r["ours_at_least_as_fast"] for r in results)}
+
+
+def _lower(ours: dict, theirs: dict) -> bool:
+    """Whether both our position and our velocity error at T_f are below theirs."""
+    return bool(ours["pos_err_rad"] < theirs["pos_err_rad"]
+                and ours["vel_err_rad_s"] < theirs["vel_err_rad_s"])
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -10,7 +10,10 @@ simulates the same strokes with the balls.
     python benchmarks/sim_speed.py [--quick] [--strokes N]
 
 Prints per mode: simulated seconds, wall seconds, real-time factor, racket hits; last line JSON
-{"event_rtf": ..., "compliant_rtf": ..., ...}. Goals (one core): event >= 20x, compliant >= 2x.
+{"event_rtf": ..., "compliant_rtf": ..., ...}. Each figure is timed `--repeats` times (3): `*_rtf` is
+the best run (the machine is shared and noisy; the fastest run is the least disturbed one), and
+`*_rtf_median` the median beside it (what a run typically gets). Goals (one core): event >= 20x,
+compliant >= 2x.
 """
 
 from __future__ import annotations
@@ -129,11 +132,11 @@ def measure_floor(base: WorldConfig, strokes: int, repeats: int) -> float:
         wall0 = time.perf_counter()
         world.advance_to(t_end)
         walls.append(time.perf_counter() - wall0)
-    return t_end / min(walls)
+    return t_end / min(walls), t_end / float(np.median(walls))
 
 
 def measure(base: WorldConfig, mode: ImpactMode, strokes: int, repeats: int) -> dict:
-    """Times `repeats` identical runs; the machine is noisy, so the fastest is the figure."""
+    """Times `repeats` identical runs: the fastest (`rtf`, the machine is noisy) and the median."""
     traj, hit_times = stroke_trajectory(strokes)
     launches, peak = aimed_balls(base, mode, traj, hit_times)
     t_end = START + strokes * PERIOD
@@ -167,23 +170,30 @@ def run(*, quick: bool = False, strokes: int | None = None, repeats: int = 3,
               f"{r['rtf']:.1f}x real time (best of {repeats}; median {r['rtf_median']:.1f}x); "
               f"{r['racket_hits']}/{r['balls']} balls hit "
               f"(peak racket speed {r['peak_racket_speed']:.1f} m/s)", flush=True)
-    floor = measure_floor(base, strokes, repeats)
-    print(f"no ball  : {floor:.1f}x real time (the plant and controller alone: event mode's "
-          f"ceiling; event mode reaches {results['event']['rtf'] / floor:.0%} of it)", flush=True)
+    floor, floor_median = measure_floor(base, strokes, repeats)
+    print(f"no ball  : {floor:.1f}x real time (best of {repeats}; median {floor_median:.1f}x; the "
+          f"plant and controller alone: event mode's ceiling; event mode reaches "
+          f"{results['event']['rtf'] / floor:.0%} of it, {results['event']['rtf_median'] / floor_median:.0%} "
+          f"by the medians)", flush=True)
     return {"event_rtf": round(results["event"]["rtf"], 2),
+            "event_rtf_median": round(results["event"]["rtf_median"], 2),
             "compliant_rtf": round(results["compliant"]["rtf"], 2),
+            "compliant_rtf_median": round(results["compliant"]["rtf_median"], 2),
             "event_hits": results["event"]["racket_hits"],
             "compliant_hits": results["compliant"]["racket_hits"],
             "balls": results["event"]["balls"],
             "no_ball_rtf": round(floor, 2),
-            "event_over_no_ball": round(results["event"]["rtf"] / floor, 3)}
+            "no_ball_rtf_median": round(floor_median, 2),
+            "event_over_no_ball": round(results["event"]["rtf"] / floor, 3),
+            "event_over_no_ball_median": round(results["event"]["rtf_median"] / floor_median, 3),
+            "repeats": repeats}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a run of well under a minute")
     parser.add_argument("--strokes", type=int, default=None, help="strokes (balls) per mode")
-    parser.add_argument("--repeats", type=int, default=3, help="timed runs per mode (best counts)")
+    parser.add_argument("--repeats", type=int, default=3, help="timed runs per mode (best and median reported)")
     add_scenario_argument(parser)
     args = parser.parse_args()
     print(json.dumps(run(quick=args.quick, strokes=args.strokes, repeats=args.repeats,
