@@ -193,7 +193,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a run of well under a minute")
     parser.add_argument("--strokes", type=int, default=None, help="strokes (balls) per mode")
-    parser.add_argument("--repeats", type=int, default=3, help="timed runs per mode (best and median reported)")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="timed runs per mode (best and median reported)")
     add_scenario_argument(parser)
     args = parser.parse_args()
     print(json.dumps(run(quick=args.quick, strokes=args.strokes, repeats=args.repeats,
