@@ -17,7 +17,9 @@ past T_f on the last step, so that one step adds a large acceleration and most o
 error.) Ours is compared with both movement_primitives rows: `ours_lower_errors_than` names, per row
 of theirs, whether our position and velocity errors are both lower; `ours_lower_errors_than_both` and
 the top-level `..._everywhere` flags need both rows beaten. (Without its last step, movement_primitives'
-velocity error at the demonstrated goal is below ours; its position error stays above.)
+velocity error is below our LWR fit's at 1 ms steps and at 2 ms for the demonstrated and Fig. 3.4
+goals; its position error stays 10-100x above ours everywhere, and our least-squares fit is below
+both of its rows everywhere.)
 
 movement_primitives is a benchmark-only extra (`pip install movement_primitives`, the `bench` extra of
 pyproject.toml; version 0.9.1 also needs pytransform3d at import time). Without it the script says so
