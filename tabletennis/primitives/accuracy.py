@@ -75,7 +75,7 @@ def goal_change_rollout(primitive: DmpPrimitive, goal_position: np.ndarray,
                         dt: float | None = None) -> Stroke:
     """Runs `primitive` from its demonstration's start towards its demonstrated goal and switches to
     (goal_position, goal_velocity) (D,) `change_at` seconds after the start (0: before it starts);
-    returns the whole run to T_f."""
+    returns the whole run to T_f (at the change, the sample after it)."""
     state = initial_state(primitive)
     parts = []
     if change_at > 0.0:
@@ -93,11 +93,20 @@ def goal_change_rollout(primitive: DmpPrimitive, goal_position: np.ndarray,
 
 def final_errors(primitive: DmpPrimitive, goal_position: np.ndarray, goal_velocity: np.ndarray, *,
                  change_at: float = 0.0, dt: float | None = None) -> FinalErrors:
-    """The errors at T_f of `goal_change_rollout` (same arguments), with the peak acceleration."""
-    run = goal_change_rollout(primitive, goal_position, goal_velocity, change_at=change_at, dt=dt)
-    return FinalErrors(position=np.abs(run.position[-1] - goal_position),
-                       velocity=np.abs(run.velocity[-1] - goal_velocity),
-                       peak_acceleration=np.abs(run.acceleration).max(axis=0))
+    """The errors at T_f of the run `goal_change_rollout` samples (same arguments), and the peak
+    |acceleration| over it (both sides of the goal change included)."""
+    state = initial_state(primitive)
+    peak = np.zeros(primitive.n_dofs)
+    if change_at > 0.0:
+        first = rollout(primitive, state, t_end=change_at, dt=dt)
+        peak = np.abs(first.acceleration).max(axis=0)
+        state = state.replace(phase=float(first.phase[-1]), position=first.position[-1],
+                              velocity=first.velocity[-1], acceleration=first.acceleration[-1])
+    state = change_goal(primitive, state, goal_position=goal_position, goal_velocity=goal_velocity)
+    rest = rollout(primitive, state, t_end=primitive.duration - change_at, dt=dt)
+    peak = np.maximum(peak, np.abs(rest.acceleration).max(axis=0))
+    return FinalErrors(position=np.abs(rest.position[-1] - goal_position),
+                       velocity=np.abs(rest.velocity[-1] - goal_velocity), peak_acceleration=peak)
 
 
 @dataclass(frozen=True)
