@@ -47,7 +47,7 @@ def run_accuracy(*, quick: bool = False, seed: int = 0, log: Callable[[str], Non
     """Runs every experiment; returns the figures (the JSON of main)."""
     started = time.perf_counter()
     n_demos, n_trials = (4, 40) if quick else (10, 500)
-    n_executed = 8 if quick else 100          # Table 3.2 rollouts per configuration played on the arm
+    n_executed = 8 if quick else 100      # Table 3.2 rollouts per configuration played on the arm
     demos = demonstration_library(n_demos, seed=seed)
     ours = [_learn(d) for d in demos]
     dg, dgd = FIG_3_4_CHANGE
@@ -162,15 +162,17 @@ def run_accuracy(*, quick: bool = False, seed: int = 0, log: Callable[[str], Non
         log(f"{name:22s} {row['desired_pos_err_rad_executed_rollouts']:12.5f} "
             f"{row['executed_pos_err_rad']:13.5f} {row['executed_vel_err_rad_s']:8.4f} "
             f"{row['executed_feasible']:4d} / {row['executed_n']:<3d} "
-            f"{_fmt(row['executed_pos_err_rad_feasible'], 19)} {row['executed_max_saturation']:19.0%}")
+            f"{_fmt(row['executed_pos_err_rad_feasible'], 19)} "
+            f"{row['executed_max_saturation']:19.0%}")
     return {"benchmark": "dmp_accuracy", "quick": quick, "seed": seed, "table_3_2": table,
             "reproduction": reproduction, "fig_3_4": fig_3_4, "fig_3_5": fig_3_5,
             "runtime_s": time.perf_counter() - started}
 
 
 def _executed_figures(played, *, prefix: str) -> dict:
-    """Means over joints and strokes of the executed errors, how many strokes are feasible as planned,
-    the mean over those alone (None if none), and the largest share of a stroke at a torque limit."""
+    """Means over joints and strokes of the executed errors, how many strokes are feasible as
+    planned, the mean over those alone (None if none), and the largest share of a stroke at a
+    torque limit."""
     ok = [e for e in played if not e.infeasible]
     return {f"{prefix}pos_err_rad": float(np.mean([e.position.mean() for e in played])),
             f"{prefix}vel_err_rad_s": float(np.mean([e.velocity.mean() for e in played])),

@@ -14,12 +14,12 @@ formulation and integrator from the regression; "mp" is movement_primitives at T
 step earlier, against the target g_f - dt g-dot_f, with the last step's acceleration left out. (Its
 moving target drops its velocity to zero once t > T_f, and its accumulated time 0.5000000000000003 is
 past T_f on the last step, so that one step adds a large acceleration and most of its final velocity
-error.) Ours is compared with both movement_primitives rows: `ours_lower_errors_than` names, per row
-of theirs, whether our position and velocity errors are both lower; `ours_lower_errors_than_both` and
-the top-level `..._everywhere` flags need both rows beaten. (Without its last step, movement_primitives'
-velocity error is below our LWR fit's at 1 ms steps and at 2 ms for the demonstrated and Fig. 3.4
-goals; its position error stays 10-100x above ours everywhere, and our least-squares fit is below
-both of its rows everywhere.)
+error.) Ours is compared with both movement_primitives rows: `ours_lower_errors_than` names, per
+row of theirs, whether our position and velocity errors are both lower; `ours_lower_errors_than_both`
+and the top-level `..._everywhere` flags need both rows beaten. (Without its last step,
+movement_primitives' velocity error is below our LWR fit's at 1 ms steps and at 2 ms for the
+demonstrated and Fig. 3.4 goals; its position error stays 10-100x above ours everywhere, and our
+least-squares fit is below both of its rows everywhere.)
 
 movement_primitives is a benchmark-only extra (`pip install movement_primitives`, the `bench` extra of
 pyproject.toml; version 0.9.1 also needs pytransform3d at import time). Without it the script says so
@@ -44,7 +44,8 @@ from tabletennis.primitives.dmp import DmpConfig, Regression, initial_state, lea
 RATE_HZ = 1000.0
 FIG_3_4_CHANGE = (0.15, 0.4)            # rad, rad/s
 RANDOM_POSITION, RANDOM_VELOCITY = (-1.0, 1.0), (-2.0, 2.0)   # Table 3.2's pos[-1,1]+vel[-2,2]
-THEIR_ROWS = ("mp", "mp@T-dt")      # movement_primitives at T_f, and one step before (its artefact out)
+#: movement_primitives at T_f, and one step before it (its last-step artefact left out).
+THEIR_ROWS = ("mp", "mp@T-dt")
 
 
 def _import_movement_primitives():

@@ -171,10 +171,11 @@ def run(*, quick: bool = False, strokes: int | None = None, repeats: int = 3,
               f"{r['racket_hits']}/{r['balls']} balls hit "
               f"(peak racket speed {r['peak_racket_speed']:.1f} m/s)", flush=True)
     floor, floor_median = measure_floor(base, strokes, repeats)
+    event = results["event"]
     print(f"no ball  : {floor:.1f}x real time (best of {repeats}; median {floor_median:.1f}x; the "
           f"plant and controller alone: event mode's ceiling; event mode reaches "
-          f"{results['event']['rtf'] / floor:.0%} of it, {results['event']['rtf_median'] / floor_median:.0%} "
-          f"by the medians)", flush=True)
+          f"{event['rtf'] / floor:.0%} of it, {event['rtf_median'] / floor_median:.0%} by the "
+          f"medians)", flush=True)
     return {"event_rtf": round(results["event"]["rtf"], 2),
             "event_rtf_median": round(results["event"]["rtf_median"], 2),
             "compliant_rtf": round(results["compliant"]["rtf"], 2),

@@ -1,5 +1,5 @@
-"""Every benchmark runs: `python benchmarks/NAME.py --quick` exits cleanly and its last stdout line is
-one JSON object with the keys benchmarks/README.md documents.
+"""Every benchmark runs: `python benchmarks/NAME.py --quick` exits cleanly and its last stdout line
+is one JSON object with the keys benchmarks/README.md documents.
 
 Each run is a fresh interpreter in a temporary working directory (nothing may depend on where it is
 started from). --quick runs are 1-16 s each on the shared 2-core machine (about 60 s for all ten).

@@ -147,7 +147,7 @@ def perturbation_errors(primitives: Sequence[DmpPrimitive], setup: PerturbationS
                               vel_std=float(vel.std()))
 
 
-# Executed on the arm --------------------------------------------------------------------------------
+# Executed on the arm ------------------------------------------------------------------------------
 
 @dataclass(frozen=True, eq=False)
 class ExecutedErrors:

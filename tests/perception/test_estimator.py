@@ -123,7 +123,8 @@ def test_outliers_are_gated_out_and_do_not_move_the_estimate():
 
 def _ball_filter() -> BallFilter:
     config = EstimatorConfig()
-    return BallFilter(config, FilterDynamics(MODEL.ball, MODEL.impacts.table, SCENE, config.max_step))
+    return BallFilter(config, FilterDynamics(MODEL.ball, MODEL.impacts.table, SCENE,
+                                             config.max_step))
 
 
 def _step_and_report(filt: BallFilter, s: np.ndarray, t: float, z) -> tuple[bool, np.ndarray]:
@@ -138,7 +139,8 @@ def _step_and_report(filt: BallFilter, s: np.ndarray, t: float, z) -> tuple[bool
 
 
 def _launcher_flight(serve, n_after_bounce=15):
-    """The frames (t, true state) of a launcher serve relaunched at t = 0, to n frames past its bounce."""
+    """The frames (t, true state) of a launcher serve relaunched at t = 0, to n frames past its
+    bounce."""
     start = BallState.make(0.0, serve.launch.p, serve.launch.v)
     n = int(MODEL.first_bounce(start).t / T) + n_after_bounce
     state, frames = start, []

@@ -36,8 +36,8 @@ def session(vision: VisionConfig, launcher_seed: int):
     world.finalize()
     world.set_arm_state(READY)
     # The chapter-3 target area: every serve crosses the hitting plane above the table's height.
-    launcher = Launcher(LauncherConfig(seed=launcher_seed, target_size=(1.1, 0.3), serve_interval=(1.6, 2.0)),
-                        model=world.ball_model)
+    launcher = Launcher(LauncherConfig(seed=launcher_seed, target_size=(1.1, 0.3),
+                                       serve_interval=(1.6, 2.0)), model=world.ball_model)
     serves = launcher.serves(SERVES)
     for s in serves:
         world.schedule_launch(s.launch)

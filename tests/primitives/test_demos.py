@@ -1,5 +1,5 @@
-"""Synthetic striking demonstrations: consistent derivatives, at rest at the start, moving at the hit,
-and strokes the WAM can execute."""
+"""Synthetic striking demonstrations: consistent derivatives, at rest at the start, moving at the
+hit, and strokes the WAM can execute."""
 
 import numpy as np
 import pytest
