@@ -41,7 +41,6 @@ from tabletennis.errors import ConfigError
 from tabletennis.planning.config import AdaptiveConfig, StageMachineConfig
 from tabletennis.planning.planner import PlannedHit, Refusal
 from tabletennis.planning.stage_machine import Plan, Stage, StageMachine
-from tabletennis.planning.strokes import READY
 from tabletennis.quintic import Segment, Segments, thesis_final_acceleration
 
 
@@ -56,7 +55,7 @@ class _Choice:
 class AdaptiveStageMachine(StageMachine):
     """The adaptive player's stages (module docstring)."""
 
-    def __init__(self, planner, config: StageMachineConfig, adaptive: AdaptiveConfig, rest=READY):
+    def __init__(self, planner, config: StageMachineConfig, adaptive: AdaptiveConfig, rest=None):
         super().__init__(planner, config, rest=rest)
         if not isinstance(adaptive, AdaptiveConfig):
             raise ConfigError(f"AdaptiveStageMachine needs an AdaptiveConfig, got {adaptive!r}")

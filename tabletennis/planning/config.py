@@ -48,6 +48,8 @@ class StageMachineConfig:
         backswing, time-scaled to what the arm can do, has as long as the ball allows (the WAM needs
         1.2 s to turn from READY to the forehand's backswing at J1's speed limit); False keeps the
         thesis's rule, at t_hp <= preparation_duration + hitting_duration_max.
+    waiting: the waiting posture the arm rests at between balls ('central' or 'ready':
+        strokes.WAITING_POSTURES).
     backswing: 'hit' (the backswing from the predicted hit's posture and joint velocity, re-aimed
         while preparing) or 'stroke' (the thesis's fixed backswing of each stroke, turned about J1:
         stage_machine.StageMachine._backswing).
@@ -77,6 +79,7 @@ class StageMachineConfig:
     replan_velocity: float = 0.02
     adapt_lateral: bool = True
     prepare_early: bool = True
+    waiting: str = "central"
     backswing: str = "hit"
     prediction_dropout: float = 0.1
     readapt_period: float = 0.05
@@ -101,6 +104,9 @@ class StageMachineConfig:
                          return_duration=self.return_duration, replan_cutoff=self.replan_cutoff,
                          replan_position=self.replan_position, replan_time=self.replan_time,
                          replan_velocity=self.replan_velocity)
+        if self.waiting not in ("central", "ready"):
+            raise ConfigError(f"StageMachineConfig.waiting must be 'central' or 'ready', got "
+                              f"{self.waiting!r}")
         if self.backswing not in ("hit", "stroke"):
             raise ConfigError(f"StageMachineConfig.backswing must be 'hit' or 'stroke', got "
                               f"{self.backswing!r}")

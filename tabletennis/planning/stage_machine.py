@@ -54,7 +54,7 @@ from tabletennis.planning.config import StageMachineConfig
 from tabletennis.planning.limits import Feasibility
 from tabletennis.planning.planner import (PLANNED_HIT_SIZE, PlannedHit, Refusal,
                                           first_acceptable)
-from tabletennis.planning.strokes import READY, STROKES, stroke_for
+from tabletennis.planning.strokes import STROKES, WAITING_POSTURES, stroke_for
 from tabletennis.quintic import Segment, Segments, min_peak_final_acceleration
 
 _EPS = 1e-9   # s: comparisons of times tolerate rounding (1.5 - 1.15 > 0.35 in floats)
@@ -98,8 +98,9 @@ class Plan:
 class StageMachine(LeafSystem):
     """The four-stage machine of the module docstring."""
 
-    def __init__(self, planner, config: StageMachineConfig, rest=READY):
-        """planner: a HitPlanner (or anything with its `candidates`, `plan` and `limits`)."""
+    def __init__(self, planner, config: StageMachineConfig, rest=None):
+        """planner: a HitPlanner (or anything with its `candidates`, `plan` and `limits`); rest:
+        the waiting posture (StageMachineConfig.waiting's if None)."""
         super().__init__()
         if not isinstance(config, StageMachineConfig):
             raise ConfigError(f"StageMachine needs a StageMachineConfig, got {config!r}")
@@ -108,7 +109,8 @@ class StageMachine(LeafSystem):
             raise ConfigError(f"StageMachine's planner {planner!r} lacks {missing}")
         self.config = config
         self.planner = planner
-        self.rest = np.asarray(rest, dtype=float).copy()
+        self.rest = np.asarray(WAITING_POSTURES[config.waiting] if rest is None else rest,
+                               dtype=float).copy()
         # The joint limits the planner plans with: every segment must respect them all along (the
         # planner's IK only checks the hit itself), speeds and the torques that run it included.
         self.limits = planner.limits

@@ -24,7 +24,8 @@ check); and the wrist has 1-4 N m of torque, so it must not swing far either (a 
 it by 1.3 rad missed balls in the closed loop). Every
 posture keeps the elbow, wrist and blade above the table top or behind the end line
 (tests/planning/test_strokes.py checks these facts on the stored numbers). The rest posture of every
-stroke is `READY` (below), where the awaiting stage returns.
+stroke is `READY` (below); the awaiting stage returns to the player's waiting posture (`CENTRAL`
+by default, StageMachineConfig.waiting).
 
 READY, the waiting posture: the racket in front of the robot, behind the table's robot-side end line,
 about 0.35 m above the playing surface, blade facing the opponent. Found with InverseKinematics
@@ -44,6 +45,18 @@ from tabletennis.errors import ConfigError
 
 #: The waiting posture (module docstring), joint angles [rad] in Barrett's convention.
 READY = np.array([-0.45, -0.33, -0.48, 2.18, -3.24, -1.25, -0.49])
+
+
+#: The central waiting posture: per joint, the middle of the three strokes' backswing angles (the
+#: posture that minimises the worst joint travel to any of them): at the joints' speed limits at
+#: most 0.36 s from each backswing, against 0.62 s from READY (J1 turns 1.47 rad from READY to the
+#: forehand's). The blade rests 0.38 m above the table, 7 cm over its end, 9 cm clear of it
+#: (tests/planning/test_strokes.py). On serves 0-19 of the default scenario the biomimetic player
+#: hit 10 waiting here against 4 at READY, the adaptive player 17 against 16.
+CENTRAL = np.array([0.16, -0.12, -0.03, 2.26, -2.60, -0.60, -0.53])
+
+#: The waiting postures a player may use, by the name StageMachineConfig.waiting gives.
+WAITING_POSTURES = {"central": CENTRAL, "ready": READY}
 
 
 class StrokeKind(enum.IntEnum):

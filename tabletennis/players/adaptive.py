@@ -18,13 +18,12 @@ from tabletennis.control.controller import add_arm_controller
 from tabletennis.perception.pipeline import add_perception
 from tabletennis.planning.adaptive import AdaptiveStageMachine
 from tabletennis.planning.planner import HitPlanner
-from tabletennis.planning.strokes import READY
 from tabletennis.players.biomimetic import BiomimeticPlayer
 from tabletennis.scenario import Scenario
 
 
 def add_adaptive_player(builder: DiagramBuilder, world, scenario: Scenario, *, strategy=None,
-                        rest=READY) -> BiomimeticPlayer:
+                        rest=None) -> BiomimeticPlayer:
     """Adds the adaptive player's blocks to `builder` (the world's, not yet finalized) and connects
     them; the handles have the biomimetic player's fields (its stage machine is adaptive)."""
     perception = add_perception(builder, world, scenario.perception, plane=None, path=True)

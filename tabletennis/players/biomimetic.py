@@ -2,7 +2,7 @@
 
     world = World(scenario.world)
     player = add_biomimetic_player(world.builder, world, scenario)
-    world.finalize(READY)
+    world.finalize(player.waiting_posture)
 
     world.ball_state_output -> perception (camera + EKF + predictor, or the true state + predictor:
                                scenario.perception.source) -> StageMachine (HitPlanner inside)
@@ -24,7 +24,6 @@ from tabletennis.control.controller import ArmController, add_arm_controller
 from tabletennis.perception.pipeline import Perception, add_perception
 from tabletennis.planning.planner import HitPlanner
 from tabletennis.planning.stage_machine import StageMachine
-from tabletennis.planning.strokes import READY
 from tabletennis.scenario import Scenario
 
 #: The prediction ports the stage machine reads, by name on both sides.
@@ -47,11 +46,11 @@ class BiomimeticPlayer:
 
 
 def add_biomimetic_player(builder: DiagramBuilder, world, scenario: Scenario, *,
-                          strategy=None, rest=READY) -> BiomimeticPlayer:
+                          strategy=None, rest=None) -> BiomimeticPlayer:
     """Adds the player's blocks to `builder` (the world's, not yet finalized) and connects them.
 
     strategy: an object with `choose(index, attempt) -> Target` in place of the scenario's uniform
-    strategy (a learned one); rest: the waiting posture.
+    strategy (a learned one); rest: the waiting posture (the stage machine config's if None).
     """
     perception = add_perception(builder, world, scenario.perception, plane=scenario.planner.plane)
     planner = HitPlanner(scenario.planner, model=world.ball_model, strategy=strategy)

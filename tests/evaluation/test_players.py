@@ -1,16 +1,16 @@
 """Seeded episodes of both players: every serve inside the WAM's limits and clear of the table, the arm
 starting at its waiting posture, and the hit rates measured on these serves.
 
-Measured (default chapter-2 scenario, noisy perception, serves 0-7, 2026-12-15): adaptive 6 of 8 hit
-and returned (two refused: the blade or a link would meet the table / a joint's speed limit); the
-biomimetic (fixed-plane) player 3 of 8 hit. The floors below leave one serve of margin.
+Measured (default chapter-2 scenario, noisy perception, serves 0-7, both waiting at the central
+posture, 2026-12-15): adaptive 7 of 8 hit and returned (one refused: the blade would meet the table);
+the biomimetic (fixed-plane) player 4 of 8 hit. The floors below leave a margin of two serves.
 """
 
 import numpy as np
 import pytest
 
 from tabletennis.evaluation.episode import Session
-from tabletennis.planning.strokes import READY
+from tabletennis.planning.strokes import CENTRAL
 from tabletennis.scenario import Scenario
 
 SERVES = range(8)
@@ -37,12 +37,14 @@ def test_no_serve_exceeds_a_limit_or_touches_the_table(played):
 
 def test_the_arm_starts_at_rest_at_its_waiting_posture(played):
     _, session, runs = played
+    waiting = session.player.waiting_posture
+    assert np.allclose(waiting, CENTRAL)
     for _, arr in runs:
-        assert np.allclose(arr["q"][0], READY, atol=1e-9)
+        assert np.allclose(arr["q"][0], waiting, atol=1e-9)
         assert np.allclose(arr["v"][0], 0.0, atol=1e-9)
         # Nothing moves before the serve (launched EpisodeConfig.lead after the start).
         before = arr["t"] < session.episode.lead
-        assert np.max(np.abs(arr["q"][before] - READY)) < 1e-4
+        assert np.max(np.abs(arr["q"][before] - waiting)) < 1e-4
 
 
 def test_the_hit_rate_is_at_least_its_measured_floor(played):

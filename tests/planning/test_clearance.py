@@ -97,7 +97,7 @@ def test_lift_raises_the_blade():
 
 def test_the_safety_stop_keeps_a_motion_aimed_into_the_table_out_of_it():
     deep = _posture_in_table()
-    config = StageMachineConfig()
+    config = StageMachineConfig(waiting="ready")
     sm = StageMachine(StubPlanner(), config)
     ctx = sm.CreateDefaultContext()
     for port in (sm.valid_input, sm.t_hit_input):

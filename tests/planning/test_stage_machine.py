@@ -60,6 +60,7 @@ def _machine(planner=None, **cfg):
     backswings unless cfg says otherwise."""
     cfg.setdefault("prepare_early", False)
     cfg.setdefault("backswing", "stroke")
+    cfg.setdefault("waiting", "ready")
     sm = StageMachine(planner or StubPlanner(), StageMachineConfig(**cfg))
     ctx = sm.CreateDefaultContext()
     sm.arm_state_input.FixValue(ctx, np.concatenate([READY, np.zeros(7)]))
@@ -239,7 +240,7 @@ def test_lost_prediction_during_preparation_returns_to_rest():
 
 
 def test_starts_from_the_measured_arm_state():
-    sm = StageMachine(StubPlanner(), StageMachineConfig())
+    sm = StageMachine(StubPlanner(), StageMachineConfig(waiting="ready"))
     ctx = sm.CreateDefaultContext()
     q0 = READY + 0.2
     sm.arm_state_input.FixValue(ctx, np.concatenate([q0, np.zeros(7)]))

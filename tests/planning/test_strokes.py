@@ -40,3 +40,17 @@ def test_regions_pick_two_forehands_and_a_backhand():
     assert kinds == sorted(kinds)                 # regions are contiguous along x
     with pytest.raises(ConfigError):
         stroke_for(np.array([np.inf, 0.0, 0.0]))
+
+
+def test_the_central_waiting_posture_is_nearer_every_backswing_and_clear_of_the_table():
+    from tabletennis.frames import SceneConfig
+    from tabletennis.planning.clearance import ClearanceConfig, TableClearance
+    from tabletennis.planning.strokes import CENTRAL, READY
+    clearance = TableClearance(ClearanceConfig(), scene=SceneConfig())
+    v_max = clearance.limits.v_max
+    backswings = np.array([s.backswing for s in STROKES.values()])
+    np.testing.assert_allclose(CENTRAL, 0.5 * (backswings.min(0) + backswings.max(0)), atol=0.006)
+    worst = lambda q: float(np.max(np.abs(backswings - q) / v_max))
+    assert worst(CENTRAL) < 0.37 and worst(READY) > 0.6
+    assert clearance.distance(CENTRAL) > 0.05
+    assert clearance.violation(CENTRAL) == ""
