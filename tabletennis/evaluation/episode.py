@@ -167,11 +167,15 @@ class Session:
 
     # What the ports and the record say -----------------------------------------------------------
     def _no_stroke(self) -> str | None:
-        """Why no stroke started (the stage never left awaiting), from the predictor's status port:
-        None if one did."""
+        """Why no stroke started (the stage never reached hitting), from the stage machine's last
+        reason after a preparation, else from the predictor's status port: None if one did."""
         _, stage = self._log("stage")
-        if stage.size and np.any(stage[0] != float(Stage.AWAITING)):
+        if stage.size and np.any(stage[0] == float(Stage.HITTING)):
             return None
+        if stage.size and np.any(stage[0] != float(Stage.AWAITING)):
+            sm = self.player.stage_machine
+            why = sm.plan(sm.GetMyContextFromRoot(self.world.simulator.get_context())).last_reason
+            return f"prepared, but no hit was planned ({why or 'the ball never became playable'})"
         if "status" not in self._logs:
             return "no stroke started for the ball"
         _, status = self._log("status")

@@ -101,7 +101,7 @@ class AdaptiveStageMachine(StageMachine):
             if t >= plan.segment.t1 - 1e-9:
                 q1, qd1, qdd1 = plan.segment.end()
                 t0 = plan.segment.t1
-                return Stage.FINISHING, replace(plan, segment=self._finish(t0, q1, qd1, qdd1)[0],
+                return Stage.FINISHING, replace(plan, segment=self._follow_through(t0, q1, qd1)[0],
                                                 t_stage_start=t0)
             inside = (path is not None
                       and path.path.t_start <= hit.t_hit <= path.path.t_end)
@@ -125,33 +125,6 @@ class AdaptiveStageMachine(StageMachine):
         if stage is Stage.FINISHING and t >= plan.segment.t1 - 1e-9:
             return Stage.AWAITING, self._to_rest(t, replace(plan, hit=None), "")
         return stage, plan
-
-    def _finish(self, t0: float, q1, qd1, qdd1) -> tuple[Segment, str]:
-        """(segment, '' or why it is not feasible): the follow-through: on along the hitting
-        velocity (AdaptiveConfig.follow_through, less if that does not fit inside the limits or
-        clear of the table) and to rest, time-scaled to be feasible; failing all, a stop with the
-        blade lifted. It starts from the hit's position and velocity with no acceleration: the
-        stroke's final acceleration (Eq. 5.9's, chosen for the stroke's own peak) carried into a
-        slower stop would swing the arm far past the hit."""
-        ft = self.adaptive.follow_through
-        why = ""
-        for f in (ft, 0.5 * ft, 0.0):
-            finish = np.clip(q1 + f * qd1, self.limits.q_lo, self.limits.q_hi)
-            seg, why = self._fit_rest(t0, q1, qd1, 0.0, finish, 2.0 * max(f, 0.5 * ft))
-            why = why or self.clearance.segment_violation(seg)
-            if not why:
-                return seg, ""
-        return self._rest_motion(t0, q1, qd1, 0.0, self.clearance.lift(q1), ft), why
-
-    def _can_stop(self, hit: PlannedHit) -> str:
-        """'' if the arm can come to rest after the hit inside its limits (`_finish`), else why.
-        A hit with a second of travel left on every joint at its hitting speed is not checked."""
-        lim = self.limits
-        room = np.where(hit.qd_hit > 0, lim.q_hi - hit.q_hit, hit.q_hit - lim.q_lo)
-        if np.all(room >= np.abs(hit.qd_hit) * 1.0):
-            return ""
-        why = self._finish(hit.t_hit, hit.q_hit, hit.qd_hit, 0.0)[1]
-        return f"the follow-through: {why}" if why else ""
 
     def _miss(self, path, hit: PlannedHit) -> float:
         """How far the predicted ball at the plan's hitting time is from the plan's hitting point

@@ -53,6 +53,11 @@ class StageMachineConfig:
     backswing: 'hit' (the backswing from the predicted hit's posture and joint velocity, re-aimed
         while preparing) or 'stroke' (the thesis's fixed backswing of each stroke, turned about J1:
         stage_machine.StageMachine._backswing).
+    direct_when_late: when the backswing cannot be reached before the hitting stage would start,
+        hit with one quintic from where the arm is, if that is within the limits ('hit' backswings).
+    follow_through: after the hit the arm's motion goes on for this long [s] at its hitting
+        velocity, decelerated to rest and time-scaled ('hit' backswings and the adaptive player;
+        the thesis's strokes go to their fixed finishing postures).
     prediction_dropout: the preparation stage goes on through a gap in the predictions this long
         (the predictor withholds a frame now and then) before it returns to rest.
     readapt_period, readapt_position: while preparing, the backswing is turned towards the latest
@@ -81,6 +86,8 @@ class StageMachineConfig:
     prepare_early: bool = True
     waiting: str = "central"
     backswing: str = "hit"
+    direct_when_late: bool = True
+    follow_through: float = 0.12
     prediction_dropout: float = 0.1
     readapt_period: float = 0.05
     readapt_position: float = 0.02
@@ -102,6 +109,7 @@ class StageMachineConfig:
                          hitting_duration_max=self.hitting_duration_max,
                          finishing_duration=self.finishing_duration,
                          return_duration=self.return_duration, replan_cutoff=self.replan_cutoff,
+                         follow_through=self.follow_through,
                          replan_position=self.replan_position, replan_time=self.replan_time,
                          replan_velocity=self.replan_velocity)
         if self.waiting not in ("central", "ready"):
@@ -132,8 +140,6 @@ class AdaptiveConfig:
     z_max: and at most this high (world z);
     min_lead: the earliest hit after now;
     coarse_step, fine_step: the search's spacing of candidate hitting times;
-    follow_through: after the hit the arm's motion goes on for this long at its hitting velocity
-        (decelerated to rest, time-scaled), the stroke's finish;
     stroke_duration: the stroke from rest to the hit (the thesis's hitting stage, 0.25-0.35 s);
         before it the arm approaches the stroke's start posture and waits there at rest;
     min_approach: with less time than this before the stroke, the stroke starts from where the arm
@@ -154,7 +160,6 @@ class AdaptiveConfig:
     min_lead: float = 0.12
     coarse_step: float = 0.04
     fine_step: float = 0.01
-    follow_through: float = 0.12
     stroke_duration: float = 0.3
     min_approach: float = 0.1
     retry_period: float = 0.1
@@ -164,7 +169,7 @@ class AdaptiveConfig:
         require_nonnegative("AdaptiveConfig", end_clearance=self.end_clearance,
                             z_below_end=self.z_below_end)
         require_positive("AdaptiveConfig", min_lead=self.min_lead, coarse_step=self.coarse_step,
-                         fine_step=self.fine_step, follow_through=self.follow_through,
+                         fine_step=self.fine_step,
                          z_clearance=self.z_clearance, stroke_duration=self.stroke_duration,
                          min_approach=self.min_approach, miss_tolerance=self.miss_tolerance,
                          retry_period=self.retry_period)

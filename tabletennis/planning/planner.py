@@ -166,11 +166,14 @@ class HitPlanner:
         return self.ik.limits
 
     def candidates(self, t_hit: float, p_WHit, v_WHit, ball_index: int,
-                   q_guess=None, stroke: StrokeKind | None = None
+                   q_guess=None, stroke: StrokeKind | None = None, near=None
                    ) -> Iterator[PlannedHit | Refusal]:
         """One plan or refusal per strategy draw for the ball's prediction (at most
         target_attempts; a single refusal when the prediction itself cannot be played). stroke:
-        the stroke already chosen for this ball (kept near its region, strokes.stroke_for)."""
+        the stroke already chosen for this ball (kept near its region, strokes.stroke_for). near:
+        where the arm is; after each draw's comfort-posture plan, the same hit with the IK pulled
+        towards there instead (each joint weighted by its travel time, 1 / v_max^2): the least
+        motion to the hit, for a caller whose check the first refused."""
         p = np.asarray(p_WHit, dtype=float)
         v = np.asarray(v_WHit, dtype=float)
         if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v)) and np.isfinite(t_hit)):
@@ -181,8 +184,13 @@ class HitPlanner:
                           f"x {self.plane.x_range}, z {self.plane.z_range}")
             return
         for attempt in range(self.target_attempts):
-            yield self.plan_for(self.strategy.choose(ball_index, attempt), t_hit, p, v,
-                                ball_index, q_guess, stroke=stroke)
+            target = self.strategy.choose(ball_index, attempt)
+            planned = self.plan_for(target, t_hit, p, v, ball_index, q_guess, stroke=stroke)
+            yield planned
+            if near is not None and planned.solution is not None:
+                yield self.plan_for(target, t_hit, p, v, ball_index, near, comfort=near,
+                                    weights=1.0 / self.limits.v_max ** 2,
+                                    solution=planned.solution, starts=1, stroke=stroke)
 
     def plan(self, t_hit: float, p_WHit, v_WHit, ball_index: int,
              q_guess=None, stroke: StrokeKind | None = None) -> PlannedHit | Refusal:

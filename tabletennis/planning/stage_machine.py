@@ -87,6 +87,7 @@ class Plan:
     t_predicted: float = -np.inf     # when the last prediction came (preparation tolerates gaps)
     adapted: tuple | None = None     # (time, prediction, its hit's q) the backswing aims at
     stroke: object = None            # the StrokeKind chosen for the ball being prepared for
+    direct: bool = False             # the hitting quintic runs from where the arm was to the hit
 
     def __deepcopy__(self, memo) -> "Plan":
         # Drake clones abstract state (by deepcopy for Python values) before every unrestricted
@@ -238,7 +239,13 @@ class StageMachine(LeafSystem):
                                                     f"{c.hitting_duration_min} s", stage)
             if t_hp > c.hitting_duration_max + _EPS:
                 if stage is Stage.PREPARATION:
-                    return stage, self._readapt(t, plan, prediction, q, qd, qdd)
+                    plan = self._readapt(t, plan, prediction, q, qd, qdd)
+                    late = plan.segment.t1 > t_hit - c.hitting_duration_max + c.period
+                    if c.direct_when_late and late:
+                        direct = self._direct(t, plan, prediction, q, qd, qdd, plan.ball_index)
+                        if direct is not None:
+                            return direct
+                    return stage, plan
                 # Awaiting -> Preparation: to the stroke's backswing by the hitting stage's start.
                 stroke = stroke_for(p_hit)
                 backswing, q_early = stroke.backswing, None
@@ -254,33 +261,42 @@ class StageMachine(LeafSystem):
                     return Stage.AWAITING, self._refuse(t, replace(plan, ball_index=plan.ball_index
                                                                    + 1), t_hit,
                                                         f"the backswing: {why}", stage)
-                return Stage.PREPARATION, replace(plan, segment=seg, t_stage_start=t, hit=None,
-                                                  ball_index=plan.ball_index + 1,
-                                                  adapted=(t, prediction, q_early),
-                                                  stroke=stroke.kind)
+                prepared = replace(plan, segment=seg, t_stage_start=t, hit=None,
+                                   ball_index=plan.ball_index + 1,
+                                   adapted=(t, prediction, q_early), stroke=stroke.kind)
+                if c.direct_when_late and seg.t1 > t_end + c.period:
+                    direct = self._direct(t, prepared, prediction, q, qd, qdd,
+                                          prepared.ball_index)
+                    if direct is not None:
+                        return direct
+                return Stage.PREPARATION, prepared
             # The hitting stage starts now.
             ball_index = plan.ball_index + (1 if stage is Stage.AWAITING else 0)
             kind = plan.stroke if stage is Stage.PREPARATION else None
             q_early = plan.adapted[2] if stage is Stage.PREPARATION and plan.adapted else None
             planned = first_acceptable(
-                self.planner.candidates(t_hit, p_hit, v_hit, ball_index, q_early, stroke=kind),
-                lambda h: self._too_fast(self._hitting_segment(t, t, q, qd, qdd, h)))
+                self.planner.candidates(t_hit, p_hit, v_hit, ball_index, q_early, stroke=kind,
+                                        near=self._near(q)),
+                lambda h: self._hit_check(self._hitting_segment(t, t, q, qd, qdd, h), h))
             if isinstance(planned, Refusal):
                 return Stage.AWAITING, self._refuse(t, replace(plan, ball_index=ball_index), t_hit,
                                                     planned.reason, stage)
             seg = self._hitting_segment(t, t, q, qd, qdd, planned)
             return Stage.HITTING, replace(plan, segment=seg, t_stage_start=t, hit=planned,
-                                          ball_index=ball_index, last_reason="")
+                                          ball_index=ball_index, last_reason="", direct=False)
         if stage is Stage.HITTING:
             hit = plan.hit
             if t >= plan.segment.t1 - 1e-9:
                 q1, qd1, qdd1 = plan.segment.end()
                 stroke = STROKES[hit.stroke]
                 t0 = plan.segment.t1
-                finish = stroke.finish
-                if c.adapt_lateral:
-                    finish = self._lateral(finish, hit.q_hit[0] - stroke.comfort[0])
-                seg, _ = self._fit_rest(t0, q1, qd1, qdd1, finish, c.finishing_duration)
+                if c.backswing == "hit":
+                    seg = self._follow_through(t0, q1, qd1)[0]
+                else:
+                    finish = stroke.finish
+                    if c.adapt_lateral:
+                        finish = self._lateral(finish, hit.q_hit[0] - stroke.comfort[0])
+                    seg, _ = self._fit_rest(t0, q1, qd1, qdd1, finish, c.finishing_duration)
                 return Stage.FINISHING, replace(plan, segment=seg, t_stage_start=t0)
             if (prediction is not None and prediction[0] - t > c.replan_cutoff
                     and self._changed(prediction, (hit.t_hit, hit.p_WHit, hit.v_WHit))
@@ -289,15 +305,17 @@ class StageMachine(LeafSystem):
                 t_hit, p_hit, v_hit = prediction
                 planned = first_acceptable(
                     self.planner.candidates(t_hit, p_hit, v_hit, hit.ball_index, hit.q_hit,
-                                            stroke=hit.stroke),
-                    lambda h: self._too_fast(
-                        self._hitting_segment(t, plan.t_stage_start, q, qd, qdd, h)))
+                                            stroke=hit.stroke, near=self._near(hit.q_hit)),
+                    lambda h: self._hit_check(
+                        self._hitting_segment(t, plan.t_stage_start, q, qd, qdd, h,
+                                              direct=plan.direct), h))
                 if isinstance(planned, Refusal):
                     # Keep the old plan; do not retry until the prediction moves again.
                     return stage, replace(plan, failed_replan=prediction,
                                           last_reason=f"re-plan kept the old plan: "
                                                       f"{planned.reason}")
-                seg = self._hitting_segment(t, plan.t_stage_start, q, qd, qdd, planned)
+                seg = self._hitting_segment(t, plan.t_stage_start, q, qd, qdd, planned,
+                                            direct=plan.direct)
                 return stage, replace(plan, segment=seg, hit=planned, replans=plan.replans + 1,
                                       failed_replan=None)
             return stage, plan
@@ -331,6 +349,34 @@ class StageMachine(LeafSystem):
             return replace(plan, adapted=(t, prediction, q_last))
         return replace(plan, segment=seg, adapted=(t, prediction, early.q_hit), stroke=stroke.kind)
 
+    def _follow_through(self, t0: float, q1, qd1) -> tuple[Segment, str]:
+        """(segment, '' or why it is not feasible): after the hit, on along the hitting velocity
+        (StageMachineConfig.follow_through, less if that does not fit inside the limits or clear of
+        the table) and to rest, time-scaled to be feasible; failing all, a stop with the blade
+        lifted. It starts from the hit's position and velocity with no acceleration: the stroke's
+        final acceleration (Eq. 5.9's, chosen for the stroke's own peak) carried into a slower
+        stop would swing the arm far past the hit."""
+        ft = self.config.follow_through
+        why = ""
+        for f in (ft, 0.5 * ft, 0.0):
+            finish = np.clip(q1 + f * qd1, self.limits.q_lo, self.limits.q_hi)
+            seg, why = self._fit_rest(t0, q1, qd1, 0.0, finish, 2.0 * max(f, 0.5 * ft))
+            why = why or self.clearance.segment_violation(seg)
+            if not why:
+                return seg, ""
+        return self._rest_motion(t0, q1, qd1, 0.0, self.clearance.lift(q1), ft), why
+
+    def _can_stop(self, hit: PlannedHit) -> str:
+        """'' if the arm can come to rest after the hit inside its limits (`_follow_through`), else
+        why. A hit with a second of travel left on every joint at its hitting speed is not
+        checked."""
+        lim = self.limits
+        room = np.where(hit.qd_hit > 0, lim.q_hi - hit.q_hit, hit.q_hit - lim.q_lo)
+        if np.all(room >= np.abs(hit.qd_hit) * 1.0):
+            return ""
+        why = self._follow_through(hit.t_hit, hit.q_hit, hit.qd_hit)[1]
+        return f"the follow-through: {why}" if why else ""
+
     def _backswing(self, stroke, early: PlannedHit) -> np.ndarray:
         """The backswing towards a predicted hit (StageMachineConfig.backswing): 'stroke', the
         stroke's fixed backswing turned about J1 by the hit's J1 offset from the stroke's comfort
@@ -343,8 +389,42 @@ class StageMachine(LeafSystem):
         T = self.config.hitting_duration_max
         return np.clip(early.q_hit - 0.5 * T * early.qd_hit, self.limits.q_lo, self.limits.q_hi)
 
-    def _hitting_segment(self, t: float, t_start: float, q, qd, qdd, hit: PlannedHit) -> Segment:
-        t_end = t_start + self.config.hitting_duration(hit.t_hit - t_start)
+    def _near(self, q):
+        """The posture the planner may also pull the hit towards (HitPlanner.candidates' near):
+        where the arm is, with 'hit' backswings; None with the thesis's strokes."""
+        return np.asarray(q, dtype=float) if self.config.backswing == "hit" else None
+
+    def _hit_check(self, seg: Segment, hit: PlannedHit) -> str:
+        """'' if the hitting segment is within the limits and clear of the table and, with the
+        follow-through from the hit ('hit' backswings), the arm can stop after it; else why."""
+        why = self._too_fast(seg)
+        if why or self.config.backswing != "hit":
+            return why
+        clash = self.clearance.segment_violation(seg)
+        return f"the hitting trajectory: {clash}" if clash else self._can_stop(hit)
+
+    def _direct(self, t: float, plan: Plan, prediction, q, qd, qdd, ball_index: int):
+        """(Stage.HITTING, plan) with one quintic from now to the hit if that is within the limits
+        (StageMachineConfig.direct_when_late: the backswing cannot be reached before the hitting
+        stage would start), else None."""
+        t_hit, p_hit, v_hit = prediction
+        q_early = plan.adapted[2] if plan.adapted else None
+        planned = first_acceptable(
+            self.planner.candidates(t_hit, p_hit, v_hit, ball_index, q_early, stroke=plan.stroke,
+                                    near=self._near(q)),
+            lambda h: self._hit_check(self._hitting_segment(t, t, q, qd, qdd, h, direct=True), h))
+        if isinstance(planned, Refusal):
+            return None
+        seg = self._hitting_segment(t, t, q, qd, qdd, planned, direct=True)
+        return Stage.HITTING, replace(plan, segment=seg, t_stage_start=t, hit=planned,
+                                      ball_index=ball_index, last_reason="", direct=True)
+
+    def _hitting_segment(self, t: float, t_start: float, q, qd, qdd, hit: PlannedHit,
+                         direct: bool = False) -> Segment:
+        """The hitting quintic from the desired state at t to the hit: ending at t_start + the
+        hitting stage's duration (t_hp clamped, thesis), or at the hit itself when direct."""
+        t_end = (hit.t_hit if direct else
+                 t_start + self.config.hitting_duration(hit.t_hit - t_start))
         T = t_end - t
         a_f = min_peak_final_acceleration(T, q, qd, hit.q_hit, hit.qd_hit, a_i=qdd)
         return Segment.make(t, t_end, q, qd, qdd, hit.q_hit, hit.qd_hit, a_f)
