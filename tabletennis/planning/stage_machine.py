@@ -41,8 +41,7 @@ Parameter: first_ball_index (numeric): the strategy's draw index of the first ba
 
 from __future__ import annotations
 
-import enum
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -54,46 +53,11 @@ from tabletennis.planning.config import StageMachineConfig
 from tabletennis.planning.limits import Feasibility
 from tabletennis.planning.planner import (PLANNED_HIT_SIZE, PlannedHit, Refusal,
                                           first_acceptable)
+from tabletennis.planning.stages import Plan, Stage
 from tabletennis.planning.strokes import STROKES, WAITING_POSTURES, stroke_for
 from tabletennis.quintic import Segment, Segments, min_peak_final_acceleration
 
 _EPS = 1e-9   # s: comparisons of times tolerate rounding (1.5 - 1.15 > 0.35 in floats)
-
-
-class Stage(enum.IntEnum):
-    AWAITING = 0
-    PREPARATION = 1
-    HITTING = 2
-    FINISHING = 3
-
-
-@dataclass(frozen=True)
-class Plan:
-    """What the stage machine keeps in its Context (abstract state 1)."""
-
-    segment: Segment                 # the quintic the arm follows now
-    t_stage_start: float = 0.0
-    hit: PlannedHit | None = None    # the planned hit of the current stroke
-    ball_index: int = 0              # strokes started so far (the strategy's draw index)
-    refused_t_hit: float = -np.inf   # t_hit of the last refused ball (not tried again)
-    refusals: int = 0
-    replans: int = 0
-    last_reason: str = ""
-    refused: tuple[tuple[float, str], ...] = ()   # (time, reason) of the last 32 refusals
-    failed_replan: tuple | None = None   # the prediction of the last failed re-plan (not retried)
-    safety_stops: int = 0            # safety stops so far (StageMachineConfig.safety_margin)
-    stop_until: float = -np.inf      # the last safety stop's motion runs until then (not re-checked)
-    retry_after: float = -np.inf     # a refused ball is tried again from then on (adaptive player)
-    t_predicted: float = -np.inf     # when the last prediction came (preparation tolerates gaps)
-    adapted: tuple | None = None     # (time, prediction, its hit's q) the backswing aims at
-    stroke: object = None            # the StrokeKind chosen for the ball being prepared for
-    direct: bool = False             # the hitting quintic runs from where the arm was to the hit
-
-    def __deepcopy__(self, memo) -> "Plan":
-        # Drake clones abstract state (by deepcopy for Python values) before every unrestricted
-        # update. A Plan is never mutated (updates build a new one with dataclasses.replace), so
-        # sharing it is safe, and saves ~90 us per 2 ms update.
-        return self
 
 
 class StageMachine(LeafSystem):
