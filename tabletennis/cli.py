@@ -8,6 +8,7 @@
                          [--plots | --no-plots]
     tabletennis play [--balls N] [--seed S] [--scenario FILE.yaml] [--host HOST] [--port PORT]
     tabletennis render-diagrams [--out DIR]
+    tabletennis record-demos ..., tabletennis learn ... (the learned player: cli_momp.py)
 
 `evaluate` runs a batch (evaluation/batch.py: resumable, K worker processes, DIR/serves.jsonl as serves
 finish), prints our figures beside the thesis's and writes DIR/summary.json, the plots (DIR/*.png) and,
@@ -26,6 +27,8 @@ import time
 from pathlib import Path
 
 from tabletennis.ball.spin import SpinKind
+from tabletennis.cli_momp import (add_momp_commands, apply_momp_flags, learn, momp_flags,
+                                  record_demos)
 from tabletennis.errors import ConfigError, TableTennisError
 from tabletennis.perception.config import PerceptionSource
 from tabletennis.scenario import Scenario, load_scenario
@@ -33,7 +36,7 @@ from tabletennis.world.config import ImpactMode
 from tabletennis.world.launcher import ServeMode
 from tabletennis.world.replay import ReplayConfig
 
-PLAYERS = ("biomimetic", "adaptive")
+PLAYERS = ("biomimetic", "adaptive", "momp")
 DEFAULT_RECORDED = 3
 
 
@@ -121,6 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="write DIR/trajectories/serve_NNNN.npz per serve")
     ev.add_argument("--plots", action=argparse.BooleanOptionalAction, default=True,
                     help="write the PNG plots into DIR (default: on)")
+    momp_flags(ev, _existing_file)
 
     pl = sub.add_parser("play", help="a few serves in the live Meshcat viewer, at real time")
     pl.add_argument("--balls", type=_positive_int, default=5)
@@ -130,6 +134,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the address the viewer listens on (default: loopback only)")
     pl.add_argument("--port", type=_positive_int, default=None)
     pl.add_argument("--rate", type=float, default=1.0, help="target real-time rate (1)")
+
+    add_momp_commands(sub, scenario_flags=_scenario_flags, positive_int=_positive_int, seed=_seed,
+                      existing_file=_existing_file)
 
     rd = sub.add_parser("render-diagrams", help="draw the assembled closed loops into diagrams/")
     rd.add_argument("--out", type=Path, default=None, help="the folder (default: diagrams/)")
@@ -192,6 +199,7 @@ def scenario_from_args(args, parser: argparse.ArgumentParser) -> Scenario:
                                        perception=perception)
         if args.seed is not None:
             scenario = scenario.with_seed(args.seed)
+        scenario = apply_momp_flags(args, scenario, parser)
     except ConfigError as e:
         flag = next((f for f in ("--area", "--spin-rate", "--spin", "--states")
                      if f.lstrip("-").replace("-", "_") in str(e)), "the flags")
@@ -292,7 +300,9 @@ def render_diagrams(args, parser) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    command = {"evaluate": evaluate, "play": play, "render-diagrams": render_diagrams}
+    command = {"evaluate": evaluate, "play": play, "render-diagrams": render_diagrams,
+               "record-demos": lambda a, p: record_demos(a, p, scenario_from_args(a, p)),
+               "learn": lambda a, p: learn(a, p, scenario_from_args(a, p))}
     try:
         return command[args.command](args, parser)
     except TableTennisError as e:

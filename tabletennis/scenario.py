@@ -37,6 +37,7 @@ from tabletennis.control.controller import ControllerConfig
 from tabletennis.errors import ConfigError
 from tabletennis.perception.config import PerceptionConfig
 from tabletennis.planning.config import PlannerConfig
+from tabletennis.primitives.momp_config import MompConfig
 from tabletennis.world.config import WorldConfig
 from tabletennis.world.launcher import LauncherConfig
 
@@ -60,6 +61,7 @@ class Scenario:
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
+    momp: MompConfig = field(default_factory=MompConfig)   # the learned player (players/momp.py)
     seed: int = 0
 
     def __post_init__(self) -> None:

@@ -49,12 +49,14 @@ from tabletennis.planning.planner import PLANNED_HIT_LAYOUT
 from tabletennis.planning.stage_machine import Stage
 from tabletennis.players.adaptive import add_adaptive_player
 from tabletennis.players.biomimetic import add_biomimetic_player
+from tabletennis.players.momp import add_momp_player
 from tabletennis.scenario import Scenario
 from tabletennis.world.launcher import Launcher
 from tabletennis.world.world import World
 
 #: Players an episode can field, by the name the command line uses.
-PLAYERS = {"biomimetic": add_biomimetic_player, "adaptive": add_adaptive_player}
+PLAYERS = {"biomimetic": add_biomimetic_player, "adaptive": add_adaptive_player,
+           "momp": add_momp_player}
 
 
 @dataclass(frozen=True)
@@ -125,6 +127,9 @@ class Session:
                                 seeds.perception.vision.seed)
             sm.set_first_ball_index(sm.GetMyMutableContextFromRoot(root),
                                     seeds.planner.strategy.seed)
+            configure = getattr(self.player, "configure_episode", None)
+            if configure is not None:   # a learned player: its learned state and exploration seed
+                configure(root, seeds.seed)
 
         world.reset(self.player.waiting_posture, before_initialize=seed_systems)
         root = world.simulator.get_context()

@@ -14,9 +14,14 @@ state to the DMP at k dt, and the outputs hold it until the next update (sample 
 after Simulator.AdvanceTo(t_s + k dt), before that update has run, they still show (k - 1) dt).
 
 A mixture (the MoMP, thesis Eq. 3.1) of L primitives of D joints runs as one stacked primitive of L*D
-joints on one canonical system; the outputs are the mixture-weighted averages of the L primitives'
+joints on one canonical system (or, with `combine=True`, as the one primitive of D joints that moves
+exactly as their weighted average, momp.combine_primitives: its cost does not grow with L; the
+weights are then latched at the movement's start only, since that primitive cannot follow a change of
+weights while the primitives run); the outputs are the mixture-weighted averages of the L primitives'
 positions, velocities and accelerations. The weights, like every input, are latched into the state at
-each update, so no output depends directly on an input (no algebraic loops).
+each update of a running movement and at its start (while the source holds its start every primitive
+holds the same posture, so the weights do not matter and are not read), so no output depends directly
+on an input (no algebraic loops).
 
 Input ports (all optional; unconnected ones take the default in brackets):
     goal_position      (D,)  g_f, rad [each primitive's demonstrated goal]
@@ -24,9 +29,14 @@ Input ports (all optional; unconnected ones take the default in brackets):
     duration           (1,)  T_f from the start, s [the (mean) demonstrated duration]
     start              (1,)  >= 0.5 starts the movement; it then runs on (latched). Until then the source
                              holds start_position at rest [starts at the first update]
+    reset              (1,)  >= 0.5 ends a running movement: the source goes back to holding
+                             start_position at rest, and a later `start` starts afresh from z = 1
+                             (how one source plays one stroke per ball) [never]
     start_position     (D,)  the joint positions to start from, rad [the demonstrations' mean start]
     mixture_weights    (L,)  non-negative weights gamma_i of the L primitives, normalised here [equal]
-Goal, goal velocity and duration may change at any time, before or during the movement.
+Goal, goal velocity and duration may change at any time, before or during the movement. While the
+source holds its start, an update whose inputs are those it already holds changes nothing (and costs
+little: a player's source waits most of the time).
 
 Output ports:
     desired_position      (D,)   rad
@@ -47,6 +57,7 @@ from pydrake.systems.framework import BasicVector, Context, DiscreteValues, Leaf
 from tabletennis.errors import DmpError
 from tabletennis.primitives.integration import (
     N_STATE_FIXED, DmpState, change_goal, dmp_step, initial_state, state_from_vector, state_to_vector)
+from tabletennis.primitives.momp import combine_primitives
 from tabletennis.primitives.primitive import DmpPrimitive, stack_primitives
 
 
@@ -54,20 +65,27 @@ class DmpSource(LeafSystem):
     """Plays L >= 1 primitives of D joints (see the module docstring for ports and state)."""
 
     def __init__(self, primitives: DmpPrimitive | Sequence[DmpPrimitive], *,
-                 time_step: float | None = None):
+                 time_step: float | None = None, combine: bool = False):
         super().__init__()
         primitives = [primitives] if isinstance(primitives, DmpPrimitive) else list(primitives)
         self._stacked = stack_primitives(primitives)           # immutable model, not state
+        self._primitives = tuple(primitives)
         self._L = len(primitives)
         self._D = primitives[0].n_dofs
+        self._combine = bool(combine)
+        self._n = self._D if self._combine else self._L * self._D   # joints the state runs
+        self._combined = (None, None)   # the last combined primitive and its key (see _model)
         self._dt = float(self._stacked.config.time_step if time_step is None else time_step)
         if not (np.isfinite(self._dt) and self._dt > 0.0):
             raise DmpError(f"time_step must be a positive number of seconds, got {time_step!r}")
         D, L = self._D, self._L
         self._default_start = self._stacked.start_position.reshape(L, D).mean(axis=0)
 
-        waiting = self._waiting_state(self._default_start, self._stacked.goal_position,
-                                      self._stacked.goal_velocity, self._stacked.duration)
+        goal, goal_velocity = self._stacked.goal_position, self._stacked.goal_velocity
+        if self._combine:   # the combined state runs D joints: the demonstrations' mean goal
+            goal, goal_velocity = goal.reshape(L, D).mean(axis=0), goal_velocity.reshape(L, D).mean(0)
+        waiting = self._waiting_state(self._default_start, goal, goal_velocity,
+                                      self._stacked.duration)
         self._dmp_index = self.DeclareDiscreteState(state_to_vector(waiting))
         # [started (0 / 1), start time (s), normalised mixture weights (L)]
         self._mode_index = self.DeclareDiscreteState(
@@ -79,6 +97,7 @@ class DmpSource(LeafSystem):
         self._goal_velocity = self.DeclareVectorInputPort("goal_velocity", D)
         self._duration = self.DeclareVectorInputPort("duration", 1)
         self._start = self.DeclareVectorInputPort("start", 1)
+        self._reset = self.DeclareVectorInputPort("reset", 1)
         self._start_position = self.DeclareVectorInputPort("start_position", D)
         self._mixture_weights = self.DeclareVectorInputPort("mixture_weights", L)
 
@@ -105,18 +124,32 @@ class DmpSource(LeafSystem):
 
     def dmp_state(self, context: Context) -> DmpState:
         """The stacked DmpState held in `context` (for tests and logging)."""
-        return state_from_vector(context.get_discrete_state(self._dmp_index).get_value(),
-                                 self._L * self._D)
+        return state_from_vector(context.get_discrete_state(self._dmp_index).get_value(), self._n)
 
     # Update -------------------------------------------------------------------------------------
 
     def _tile(self, v: np.ndarray) -> np.ndarray:
-        return np.tile(v, self._L)
+        return np.asarray(v, dtype=float) if self._combine else np.tile(v, self._L)
 
-    def _start_state(self, start, goal_position, goal_velocity, duration) -> DmpState:
-        """z = 1 at `start` (D,), at rest, with the given goal (L*D,) and duration."""
-        rest = np.zeros(self._L * self._D)
-        return initial_state(self._stacked, start_position=self._tile(start), start_velocity=rest,
+    def _model(self, weights: np.ndarray, start, goal_position) -> DmpPrimitive:
+        """The primitive the state runs: the stacked one, or (combine) the primitives combined for
+        these weights, start and goal (momp.combine_primitives; the last one is kept, a cache of a
+        pure function)."""
+        if not self._combine:
+            return self._stacked
+        key = (weights.tobytes(), np.asarray(start).tobytes(), np.asarray(goal_position).tobytes())
+        if self._combined[1] != key:
+            self._combined = (combine_primitives(self._primitives, weights, start, goal_position),
+                              key)
+        return self._combined[0]
+
+    def _start_state(self, start, goal_position, goal_velocity, duration,
+                     weights: np.ndarray | None = None) -> DmpState:
+        """z = 1 at `start` (D,), at rest, with the given goal (as the state holds it) and duration."""
+        rest = np.zeros(self._n)
+        weights = np.full(self._L, 1.0 / self._L) if weights is None else weights
+        model = self._model(weights, self._tile(start), goal_position)
+        return initial_state(model, start_position=self._tile(start), start_velocity=rest,
                              start_acceleration=rest, goal_position=goal_position,
                              goal_velocity=goal_velocity, duration=duration)
 
@@ -147,34 +180,56 @@ class DmpSource(LeafSystem):
         state = self.dmp_state(context)
         mode = context.get_discrete_state(self._mode_index).get_value().copy()
         started = mode[0] > 0.5
-        mode[2:] = self._read_weights(context, mode[2:])
+        if started and self._reset.HasValue(context) and self._reset.Eval(context)[0] >= 0.5:
+            started, mode[0] = False, 0.0
+            state = state.replace(phase=2.0)   # no waiting state matches: rebuilt below
         goal_position, goal_velocity, duration = self._read_goal(context, state)
         if not started:
             start = (np.asarray(self._start_position.Eval(context), dtype=float)
                      if self._start_position.HasValue(context) else self._default_start)
             go = (not self._start.HasValue(context)) or self._start.Eval(context)[0] >= 0.5
+            if not go and self._holds(state, start, goal_position, goal_velocity, duration):
+                if mode[0] != self._mode_value(context)[0]:
+                    discrete_state.get_mutable_vector(self._mode_index).SetFromVector(mode)
+                return   # holding the same start towards the same goal: nothing to recompute
             if go:
+                mode[2:] = self._read_weights(context, mode[2:])
                 # z = 1 at this update, so the output at start time + k dt is the DMP at k dt.
-                state = self._start_state(start, goal_position, goal_velocity, duration)
+                state = self._start_state(start, goal_position, goal_velocity, duration, mode[2:])
                 mode[0], mode[1] = 1.0, context.get_time()
             else:
                 state = self._waiting_state(start, goal_position, goal_velocity, duration)
         else:
+            if not self._combine:
+                mode[2:] = self._read_weights(context, mode[2:])
+            model = self._model(mode[2:], state.start_position, goal_position)
             if (duration != state.duration or not np.array_equal(goal_position, state.goal_position)
                     or not np.array_equal(goal_velocity, state.goal_velocity)):
-                state = change_goal(self._stacked, state, goal_position=goal_position,
+                state = change_goal(model, state, goal_position=goal_position,
                                     goal_velocity=goal_velocity, duration=duration)
-            state = dmp_step(self._stacked, state, self._dt)
+            state = dmp_step(model, state, self._dt)
         discrete_state.get_mutable_vector(self._dmp_index).SetFromVector(state_to_vector(state))
         discrete_state.get_mutable_vector(self._mode_index).SetFromVector(mode)
+
+    def _mode_value(self, context: Context) -> np.ndarray:
+        return context.get_discrete_state(self._mode_index).get_value()
+
+    def _holds(self, state: DmpState, start, goal_position, goal_velocity, duration) -> bool:
+        """Whether `state` is the waiting state for these inputs already."""
+        return (state.phase == 1.0 and duration == state.duration
+                and np.array_equal(self._tile(start), state.start_position)
+                and np.array_equal(goal_position, state.goal_position)
+                and np.array_equal(goal_velocity, state.goal_velocity))
 
     # Outputs ------------------------------------------------------------------------------------
 
     def _mix(self, context: Context, block: int) -> np.ndarray:
         """Mixture average of one (L*D,) block of the stacked state: 0 position, 1 velocity, 2 accel."""
         x = context.get_discrete_state(self._dmp_index).get_value()
-        n = self._L * self._D
+        n = self._n
         start = N_STATE_FIXED + block * n     # see dmp.state_to_vector's layout
+        if self._combine:
+            return x[start:start + n]
         values = x[start:start + n].reshape(self._L, self._D)
         weights = context.get_discrete_state(self._mode_index).get_value()[2:]
         return weights @ values

@@ -135,9 +135,10 @@ def load_primitive(path: str | Path) -> DmpPrimitive:
     return entries[0].primitive
 
 
-def _read_arrays(path: Path) -> dict[str, np.ndarray]:
+def _read_arrays(path: Path, format_name: str = FORMAT_NAME) -> dict[str, np.ndarray]:
     """The archive's arrays by key (member name without ".npy"), each member read whole (so its CRC-32
-    is checked) and parsed without pickles; DataFormatError naming the file and the problem."""
+    is checked) and parsed without pickles; DataFormatError naming the file and the problem (and the
+    format it should have been: `format_name`, for the other .npz formats that share this reader)."""
     data: dict[str, np.ndarray] = {}
     try:
         with zipfile.ZipFile(path) as archive:
@@ -145,7 +146,7 @@ def _read_arrays(path: Path) -> dict[str, np.ndarray]:
                 name = info.filename
                 if not name.endswith(".npy"):
                     raise DataFormatError(f"{path}: member {name!r} is not a .npy array (a "
-                                          f"{FORMAT_NAME} archive holds only .npy members)")
+                                          f"{format_name} archive holds only .npy members)")
                 key = name[:-len(".npy")]
                 if key in data:
                     raise DataFormatError(f"{path}: member {name!r} appears more than once")
@@ -158,7 +159,7 @@ def _read_arrays(path: Path) -> dict[str, np.ndarray]:
     except DataFormatError:
         raise
     except _DAMAGED as e:
-        raise DataFormatError(f"{path}: not a readable {FORMAT_NAME} .npz archive (truncated, damaged "
+        raise DataFormatError(f"{path}: not a readable {format_name} .npz archive (truncated, damaged "
                               f"or another kind of file): {type(e).__name__}: {e}") from e
     return data
 

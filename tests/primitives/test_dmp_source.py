@@ -45,7 +45,7 @@ def test_ports_are_named_as_documented(primitive):
     outputs = {s.get_output_port(i).get_name(): s.get_output_port(i).size()
                for i in range(s.num_output_ports())}
     assert inputs == {"goal_position": D, "goal_velocity": D, "duration": 1, "start": 1,
-                      "start_position": D, "mixture_weights": 1}
+                      "start_position": D, "mixture_weights": 1, "reset": 1}
     assert outputs == {"desired_position": D, "desired_velocity": D, "desired_acceleration": D,
                        "desired_state": 2 * D, "phase": 1, "started": 1}
     assert not s.HasAnyDirectFeedthrough()      # every input is latched into the state first
@@ -150,3 +150,27 @@ def test_simulated_alone_it_reaches_the_goal_at_the_hitting_time(primitive):
     sim.AdvanceTo(p.duration + 0.001)           # past the update at T_f (outputs are held)
     assert np.abs(out(s, ctx, "desired_position") - (p.goal_position - 0.1)).max() < 1e-3
     assert np.abs(out(s, ctx, "desired_velocity") - (p.goal_velocity + 0.3)).max() < 0.03
+
+
+def test_reset_returns_a_running_source_to_its_start_and_a_new_start_runs_afresh(primitive):
+    s = DmpSource(primitive, time_step=0.002)
+    ctx = s.CreateDefaultContext()
+    q0 = primitive.start_position + 0.01
+    s.GetInputPort("start_position").FixValue(ctx, q0)
+    go = s.GetInputPort("start").FixValue(ctx, [1.0])
+    reset = s.GetInputPort("reset").FixValue(ctx, [0.0])
+    tick(s, ctx, 1 + 50)
+    first = np.array(out(s, ctx, "desired_position"))
+    assert out(s, ctx, "started")[0] == 1.0 and np.max(np.abs(first - q0)) > 1e-3
+    go.GetMutableData().set_value(np.array([0.0]))
+    reset.GetMutableData().set_value(np.array([1.0]))
+    tick(s, ctx)
+    assert out(s, ctx, "started")[0] == 0.0 and out(s, ctx, "phase")[0] == 1.0
+    np.testing.assert_array_equal(out(s, ctx, "desired_position"), q0)
+    np.testing.assert_array_equal(out(s, ctx, "desired_velocity"), np.zeros(D))
+    reset.GetMutableData().set_value(np.array([0.0]))
+    tick(s, ctx, 10)   # waiting: nothing moves
+    np.testing.assert_array_equal(out(s, ctx, "desired_position"), q0)
+    go.GetMutableData().set_value(np.array([1.0]))
+    tick(s, ctx, 1 + 50)   # the same 50 steps again, from z = 1
+    np.testing.assert_allclose(out(s, ctx, "desired_position"), first, atol=1e-12)

@@ -1,0 +1,90 @@
+"""The learned player's configuration (`Scenario.momp`): its movement library, how its meta-parameters
+are found, the gating network's and CrKR's constants, and the timing its strokes keep.
+
+    MompConfig
+      library           str | None        the movement library (library.py) or demonstrations file
+                                          (demonstrations.py) the player mixes
+      state             str | None        a learned state (gating posterior, CrKR trials) to start from
+                                          (learned_state.py); None: the prior
+      meta_parameters   MetaParameters    ANALYTIC: the planner's hitting point and IK; CRKR: drawn
+                                          from Cost-regularised Kernel Regression (crkr.py)
+      hitting_point     HittingPoint      ANALYTIC's hitting point: on the virtual plane, or chosen
+                                          along the predicted path (planning/momp_meta.py)
+      start             StartPosture      where the mixture's stroke starts (primitives/momp.py)
+      gating            GatingConfig      gating.py
+      crkr              CrkrConfig        crkr.py
+      ...               the timing below
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+from tabletennis.config import require_positive
+from tabletennis.errors import ConfigError
+from tabletennis.primitives.crkr import CrkrConfig
+from tabletennis.primitives.gating import GatingConfig
+
+
+class HittingPoint(enum.Enum):
+    """Where the analytic meta-parameters meet the ball (planning/momp_meta.py)."""
+
+    PLANE = "plane"   # on the thesis's virtual hitting plane
+    PATH = "path"     # where along the predicted path the arm reaches it best (adaptive.py)
+
+
+class StartPosture(enum.Enum):
+    """Where the mixture's stroke starts (primitives/momp.py)."""
+
+    DEMONSTRATED = "demonstrated"   # the demonstrations' start postures mixed
+    RELATIVE = "relative"           # the hitting posture minus the demonstrations' amplitudes mixed
+
+
+class MetaParameters(enum.Enum):
+    """Where the hitting joint state and time (the meta-parameters delta) come from."""
+
+    ANALYTIC = "analytic"   # the planner's hitting point on the virtual plane and the comfort IK
+    CRKR = "crkr"           # drawn from CrKR on the predicted ball state (Appendix B)
+
+
+@dataclass(frozen=True)
+class MompConfig:
+    """The learned player (module docstring). Times in s.
+
+    dmp_time_step: the DmpSource's update period: the world's 2 ms plant step (the controller reads
+        the reference once a step; a finer DMP step only costs time).
+    min_preparation: the least time the preparation may take to bring the arm to the mixture's start.
+    follow_through: after the hit the arm goes on for this long at its hitting velocity (decelerated
+        to rest, time-scaled to be feasible; the adaptive player's finish).
+    crkr_output_scale: the exploration's standard deviations where CrKR knows nothing (Sigma = 1):
+        hitting joint positions [rad], joint velocities [rad/s], the hitting time's offset [s]; the
+        draw's spread shrinks near cheap trials (crkr.py).
+    """
+
+    library: str | None = None
+    state: str | None = None
+    meta_parameters: MetaParameters = MetaParameters.ANALYTIC
+    hitting_point: HittingPoint = HittingPoint.PATH
+    start: StartPosture = StartPosture.DEMONSTRATED
+    gating: GatingConfig = field(default_factory=GatingConfig)
+    crkr: CrkrConfig = field(default_factory=CrkrConfig)
+    crkr_output_scale: tuple[float, float, float] = (0.05, 0.3, 0.005)
+    dmp_time_step: float = 0.002
+    min_preparation: float = 0.1
+    follow_through: float = 0.12
+
+    def __post_init__(self) -> None:
+        require_positive("MompConfig", dmp_time_step=self.dmp_time_step,
+                         min_preparation=self.min_preparation, follow_through=self.follow_through)
+        for name, kind in (("meta_parameters", MetaParameters), ("hitting_point", HittingPoint),
+                           ("start", StartPosture)):
+            if not isinstance(getattr(self, name), kind):
+                raise ConfigError(f"MompConfig.{name} must be one of {[m.value for m in kind]}, "
+                                  f"got {getattr(self, name)!r}")
+        require_positive("MompConfig.crkr_output_scale",
+                         **dict(zip(("q", "qd", "t"), self.crkr_output_scale)))
+        for name in ("library", "state"):
+            v = getattr(self, name)
+            if v is not None and (not isinstance(v, str) or not v):
+                raise ConfigError(f"MompConfig.{name} must be a file path or null, got {v!r}")

@@ -1,0 +1,131 @@
+"""MompStageMachine with the gating and the DmpSource, the prediction and the arm fixed: the stages of
+one stroke, the mixture's exact motion handed from the source to the controller's input, the hit's
+joint state reached at the hitting time, and a refused mixture."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from tabletennis.ball.model import BallModel
+from tabletennis.control.switch import ReferenceSwitch
+from tabletennis.planning.momp import MompStageMachine
+from tabletennis.planning.oracle import predict_crossing
+from tabletennis.planning.planner import HitPlanner
+from tabletennis.planning.stage_machine import Stage
+from tabletennis.planning.strokes import READY
+from tabletennis.players.momp import DMP_PORTS
+from tabletennis.primitives.demonstrations import library_from_demonstrations
+from tabletennis.primitives.dmp_source import DmpSource
+from tabletennis.primitives.gating_system import MixtureGating
+from tabletennis.primitives.library import LibraryEntry
+from tabletennis.primitives.momp import MovementLibrary
+from tabletennis.primitives.momp_config import HittingPoint
+from tests.momp_support import chapter3, scripted_demonstrations
+
+H = 0.002
+
+
+@pytest.fixture(scope="module")
+def setup():
+    scenario = chapter3(hitting_point=HittingPoint.PLANE).with_seed(5)
+    demos = scripted_demonstrations(scenario, range(8))
+    library = MovementLibrary.from_entries(library_from_demonstrations(demos))
+    model = BallModel.from_world(scenario.world)
+    planner = HitPlanner(scenario.planner, model=model)
+    serve = __import__("tabletennis.world.launcher", fromlist=["Launcher"]).Launcher(
+        scenario.launcher, model=model).serve(100)
+    crossing = predict_crossing(serve.launch, model, scenario.planner.plane)
+    return scenario, library, planner, crossing
+
+
+def run(scenario, library, planner, crossing, t_first=0.1):
+    """The loop without the world: the ball's crossing shown from t_first, crossing at 0.1 +
+    its flight time; the arm held at READY. Returns the systems, the context and the logs."""
+    b = DiagramBuilder()
+    sm = b.AddSystem(MompStageMachine(planner, library, scenario.planner.stages, scenario.momp))
+    gating = b.AddSystem(MixtureGating(library, scenario.momp.gating))
+    source = b.AddSystem(DmpSource(list(library.primitives), time_step=H, combine=True))
+    switch = b.AddSystem(ReferenceSwitch(7))
+    b.Connect(sm.GetOutputPort("augmented_state"), gating.augmented_state_input)
+    b.Connect(gating.mixture_weights_output, sm.mixture_weights_input)
+    b.Connect(gating.mixture_weights_output, source.GetInputPort("mixture_weights"))
+    for out, inp in DMP_PORTS.items():
+        b.Connect(sm.GetOutputPort(out), source.GetInputPort(inp))
+    b.Connect(sm.desired_state_output, switch.GetInputPort("a_desired_state"))
+    b.Connect(sm.desired_acceleration_output, switch.GetInputPort("a_desired_acceleration"))
+    b.Connect(source.GetOutputPort("desired_state"), switch.GetInputPort("b_desired_state"))
+    b.Connect(source.GetOutputPort("desired_acceleration"),
+              switch.GetInputPort("b_desired_acceleration"))
+    b.Connect(sm.use_dmp_output, switch.GetInputPort("use_b"))
+    logs = {"stage": LogVectorOutput(sm.stage_output, b, publish_period=H),
+            "ref": LogVectorOutput(switch.desired_state_output, b, publish_period=H),
+            "plan": LogVectorOutput(sm.desired_state_output, b, publish_period=H),
+            "start": LogVectorOutput(sm.GetOutputPort("dmp_start"), b, publish_period=H),
+            "phase": LogVectorOutput(source.GetOutputPort("phase"), b, publish_period=H)}
+    diagram = b.Build()
+    ctx = diagram.CreateDefaultContext()
+    smc = sm.GetMyMutableContextFromRoot(ctx)
+    t_hit = 0.1 + crossing.t_hit - crossing.t_from
+    valid = sm.valid_input.FixValue(smc, [0.0])
+    sm.t_hit_input.FixValue(smc, [t_hit])
+    sm.p_WHit_input.FixValue(smc, crossing.p_WHit)
+    sm.v_WHit_input.FixValue(smc, crossing.v_WHit)
+    sm.arm_state_input.FixValue(smc, np.concatenate([READY, np.zeros(7)]))
+    sim = Simulator(diagram, ctx)
+    sim.AdvanceTo(t_first)
+    valid.GetMutableData().set_value(np.array([1.0]))
+    sim.AdvanceTo(t_hit + 0.05)
+    data = {k: (log.FindLog(ctx).sample_times(), log.FindLog(ctx).data()) for k, log in logs.items()}
+    return sm, smc, t_hit, data
+
+
+def test_one_stroke_runs_its_stages_and_the_source_reaches_the_hit_on_time(setup):
+    scenario, library, planner, crossing = setup
+    sm, smc, t_hit, data = run(scenario, library, planner, crossing)
+    t, stage = data["stage"][0], data["stage"][1][0]
+    order = [int(s) for k, s in enumerate(stage) if k == 0 or s != stage[k - 1]]
+    assert order == [Stage.AWAITING, Stage.PREPARATION, Stage.HITTING, Stage.FINISHING]
+    trial = sm.trial_output.Eval(smc)
+    assert trial.executed and trial.weights.sum() == pytest.approx(1.0)
+    np.testing.assert_allclose(trial.augmented, np.concatenate([crossing.p_WHit,
+                                                                crossing.v_WHit]))
+    hit = planner.plan(t_hit, crossing.p_WHit, crossing.v_WHit, 1)
+    # dmp_start rises at the update t_go, and the source's phase is 1 from that update on: Drake
+    # runs the stage machine's unrestricted update before the source's discrete one. (A log at t
+    # shows the outputs before the updates at t.)
+    ts, start = data["start"][0], data["start"][1][0]
+    t_go = ts[np.argmax(start > 0.5)] - H
+    tp, phase = data["phase"][0], data["phase"][1][0]
+    assert tp[np.flatnonzero(phase < 1.0)[0]] == pytest.approx(t_go + 2 * H)
+    # While hitting, the controller's reference is the source's, and it is the stage machine's own
+    # plan of the motion (replicated exactly: the safety stop looks ahead along it).
+    tr, ref = data["ref"]
+    _, plan = data["plan"]
+    hitting = (stage == Stage.HITTING) & (t > t_go + H) & (t <= t_hit)
+    assert hitting.sum() > 50
+    np.testing.assert_allclose(ref[:, hitting], plan[:, hitting], atol=1e-9)
+    # The reference the controller gets at the last step before t_hit is the planned hitting
+    # state, less the motion of the rest of the step (the DMP's own error at its end is ~1 mrad).
+    k = np.flatnonzero(tr <= t_hit + 1e-12)[-1]
+    lead = t_hit - tr[k]
+    np.testing.assert_allclose(ref[:7, k] + lead * hit.qd_hit, hit.q_hit, atol=3e-3)
+    np.testing.assert_allclose(ref[7:, k], hit.qd_hit, atol=0.1)
+
+
+def test_a_mixture_whose_stroke_leaves_the_limits_is_refused_with_its_reason(setup):
+    scenario, library, planner, crossing = setup
+    wild = [LibraryEntry(p.replace(weights=40.0 * p.weights), augmented_state=s)
+            for p, s in zip(library.primitives, library.states)]
+    sm, smc, t_hit, data = run(scenario, MovementLibrary.from_entries(wild), planner, crossing)
+    stage = data["stage"][1][0]
+    assert set(stage) <= {Stage.AWAITING}
+    trial = sm.trial_output.Eval(smc)
+    assert not trial.executed and trial.weights is not None
+    assert "the mixture's stroke" in trial.reason
+    refusals = sm.refusals_output.Eval(smc)
+    assert len(refusals) == 1 and "the mixture's stroke" in refusals[0][1]
+    np.testing.assert_allclose(data["ref"][1][:7, -1], READY, atol=1e-9)   # it stayed at rest
