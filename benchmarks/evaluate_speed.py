@@ -2,7 +2,8 @@
 whole loop's real-time factor, and where one worker's time goes.
 
     .venv/bin/python benchmarks/evaluate_speed.py [--quick] [--serves N] [--scenario FILE.yaml]
-                                                  [--player biomimetic]
+                                                  [--player biomimetic|adaptive|momp]
+                                                  [--library FILE.npz]
 
 The episodes are the evaluation's own (evaluation/episode.py, noisy perception unless the scenario says
 otherwise). `wall_s_per_serve`: one worker, after its session is built; `serves_per_minute_2_workers`:
@@ -12,7 +13,9 @@ time (cProfile over the same episodes; the profiler's own overhead is spread ove
 `share_world` (the plant's step and the event engine: Drake's AdvanceTo and tabletennis.world /
 tabletennis.ball), `share_perception`, `share_stage_machine` (the stage machine and the planner it
 calls), `share_controller` (the inverse-dynamics controller, C++ inside the plant's step: its torque
-evaluated alone, times one evaluation per plant step), and `share_launcher` (solving each serve).
+evaluated alone, times one evaluation per plant step), `share_launcher` (solving each serve), and for
+the learned player `share_momp` (its stage machine, with the planner and the mixture's checks it
+calls) and `share_dmp_source` (the DmpSource's updates).
 Goal (issue): 1000 serves with noisy perception in under 3 minutes with 2 workers (>= 333 a minute).
 """
 
@@ -20,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import dataclasses
 import json
 import pstats
 import tempfile
@@ -38,6 +42,8 @@ _ENTRIES = {
     "stage_machine": ("planning/stage_machine.py", {"_update", "_initialize", "_calc_desired_state",
                                                     "_calc_desired_acceleration", "_calc_stage",
                                                     "_calc_planned_hit", "_calc_refusals"}),
+    "momp": ("planning/momp.py", {"_update", "_initialize"}),
+    "dmp_source": ("primitives/dmp_source.py", {"_update"}),
     "perception": ("perception/", {"_update", "calc", "_calc_p", "_calc_t", "_calc_valid",
                                    "_calc_kind"}),
     "launcher": ("world/launcher.py", {"serve"}),
@@ -122,11 +128,18 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="10 serves (under a minute)")
     parser.add_argument("--serves", type=int, default=None)
     parser.add_argument("--player", default="biomimetic")
+    parser.add_argument("--library", type=Path, default=None,
+                        help="the momp player's movement library (tabletennis record-demos)")
     add_scenario_argument(parser)
     args = parser.parse_args()
     serves = args.serves or (10 if args.quick else 40)
-    print(json.dumps(run(serves=serves, scenario=scenario_or_default(args.scenario),
-                         player=args.player)))
+    scenario = scenario_or_default(args.scenario)
+    if args.library is not None:
+        scenario = dataclasses.replace(scenario, momp=dataclasses.replace(
+            scenario.momp, library=str(args.library.resolve())))
+    if args.player == "momp" and scenario.momp.library is None:
+        parser.error("argument --library: the momp player needs a movement library")
+    print(json.dumps(run(serves=serves, scenario=scenario, player=args.player)))
 
 
 if __name__ == "__main__":

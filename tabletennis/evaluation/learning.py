@@ -45,6 +45,7 @@ from tabletennis.config import require_positive
 from tabletennis.errors import ConfigError
 from tabletennis.evaluation.batch import read_rows
 from tabletennis.evaluation.episode import Session
+from tabletennis.players.momp import momp_learned_state
 from tabletennis.primitives.gating import GatingConfig, reward_of, update
 from tabletennis.primitives.learned_state import (LearnedState, load_learned_state,
                                                   save_learned_state)
@@ -113,7 +114,9 @@ class Learner:
         dump_scenario(scenario, saved)
         self.session = session or Session(scenario, player="momp")
         self.player = self.session.player
-        self.initial = self.player.learned
+        # The state the scenario starts from (the prior, or scenario.momp.state), never what a
+        # shared session's player last played with.
+        self.initial = momp_learned_state(scenario, self.player.library)
         path = self.out / STATE
         self.state = (load_learned_state(path, self.player.library, scenario.momp.crkr)
                       if path.is_file() else self.initial)

@@ -1,0 +1,129 @@
+"""The learned player in the world: its commands, a short seeded learning run that raises the success
+rate (the gating learns to avoid primitives whose strokes cannot be run), and a resumed run that ends
+as an uninterrupted one."""
+
+import csv
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from tabletennis.cli import main
+from tabletennis.evaluation.episode import Session
+from tabletennis.evaluation.learning import LearnConfig, Learner, trial_reward
+from tabletennis.primitives.demonstrations import library_from_demonstrations, save_demonstrations
+from tabletennis.primitives.gating import GatingConfig
+from tabletennis.primitives.library import LibraryEntry, save_library
+from tabletennis.world.launcher import ServeMode
+from tests.momp_support import chapter3, scripted_demonstrations
+
+
+@pytest.fixture(scope="module")
+def libraries(tmp_path_factory):
+    """A library of scripted strokes, and the same with two wild primitives (their forcing 40 times
+    too strong: no stroke of theirs stays inside the limits) at the fixed serve's augmented state,
+    where they dominate the mixture."""
+    folder = tmp_path_factory.mktemp("momp")
+    demos = scripted_demonstrations(chapter3().with_seed(7), range(10))
+    good = library_from_demonstrations(demos)
+    save_demonstrations(folder / "demos.npz", demos)
+    good_path = save_library(folder / "good.npz", good)
+    scenario = fixed_scenario(good_path)
+    session = Session(scenario, player="momp")
+    session.run(0)
+    s = session.player.stage_machine.trial_output.Eval(
+        session.player.stage_machine.GetMyContextFromRoot(session.world.simulator.get_context()))
+    wild = [LibraryEntry(e.primitive.replace(weights=40.0 * e.primitive.weights),
+                         name=f"wild {k}", augmented_state=s.augmented + 0.001 * k)
+            for k, e in enumerate(good[:2])]
+    return folder, good_path, save_library(folder / "mixed.npz", good + wild)
+
+
+def fixed_scenario(library):
+    s = chapter3(library=str(library))
+    return dataclasses.replace(s, launcher=dataclasses.replace(s.launcher, mode=ServeMode.FIXED))
+
+
+def test_a_short_seeded_learning_run_raises_the_success_rate(libraries, tmp_path):
+    _, _, mixed = libraries
+    out = tmp_path / "learn"
+    learner = Learner(fixed_scenario(mixed), out, LearnConfig(trials=6, eval_balls=2, window=3))
+    s = learner.run()
+    assert s["success_before"] == 0.0 and s["success_after"] == 1.0
+    assert s["pruned"] >= 2 and s["pruned_mean_success"] == 0.0
+    g = learner.state.gating
+    assert g.pruned[-2:].all()   # the wild ones
+    rows = list(csv.DictReader((out / "learning_curve.csv").open()))
+    assert [int(r["trial"]) for r in rows] == list(range(6))
+    assert rows[0]["success"] == "0" and rows[-1]["success"] == "1"
+    rates = [float(r["running_success_rate"]) for r in rows]
+    assert rates[0] == 0.0 and rates[-1] > 0.5 and rates == sorted(rates)
+    assert int(rows[-1]["primitives_alive"]) == g.size - s["pruned"]
+    assert (out / "learning_curve.png").stat().st_size > 1000
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("success_before", "success_after", "pruned_fraction", "pruned_mean_success",
+                "trials"):
+        assert key in summary
+    assert (out / "learned_state.npz").is_file()
+
+
+def test_a_resumed_run_ends_as_an_uninterrupted_one(libraries, tmp_path):
+    _, _, mixed = libraries
+    scenario = fixed_scenario(mixed)
+    whole = Learner(scenario, tmp_path / "whole", LearnConfig(trials=4, eval_balls=1, window=2))
+    whole.run()
+    first = Learner(scenario, tmp_path / "cut", LearnConfig(trials=2, eval_balls=1, window=2),
+                    session=whole.session)
+    first.run()
+    rest = Learner(scenario, tmp_path / "cut", LearnConfig(trials=4, eval_balls=1, window=2),
+                   session=whole.session)
+    assert rest.state.trials == 2
+    rest.run()
+    read = lambda p: [json.loads(x) for x in (p / "trials.jsonl").read_text().splitlines()]  # noqa
+    assert read(tmp_path / "cut") == read(tmp_path / "whole")
+    np.testing.assert_array_equal(rest.state.gating.means, whole.state.gating.means)
+
+
+def test_rewards_follow_the_thesis_distance_rule():
+    cfg = GatingConfig()
+    assert trial_reward({"landing": "opponent_court", "target_error_m": 0.2, "on_court": True},
+                        cfg) == (pytest.approx(np.exp(-0.2)), 0.2, True)
+    assert trial_reward({"landing": "out", "target_error_m": 1.0, "on_court": False},
+                        cfg)[1] == 5.0   # missed the table: 5 m
+    assert trial_reward({"result": "refused", "landing": None}, cfg)[0] == pytest.approx(np.exp(-5))
+
+
+def test_the_commands_record_learn_and_evaluate(libraries, tmp_path, capsys):
+    folder, good, _ = libraries
+    demos = tmp_path / "demos.npz"
+    assert main(["record-demos", "--balls", "3", "--player", "adaptive", "--out", str(demos),
+                 "--scenario", "scenarios/thesis_chapter3.yaml", "--perception", "true"]) == 0
+    assert demos.is_file() and (tmp_path / "demos_library.npz").is_file()
+    out = tmp_path / "ev"
+    assert main(["evaluate", "--player", "momp", "--library", str(good), "--balls", "1",
+                 "--out", str(out), "--no-plots", "--scenario", "scenarios/thesis_chapter3.yaml",
+                 "--perception", "true"]) == 0
+    assert json.loads((out / "summary.json").read_text())["player"] == "momp"
+    learn = tmp_path / "ln"
+    assert main(["learn", "--library", str(folder / "demos.npz"), "--trials", "1",
+                 "--eval-balls", "1", "--seed", "2", "--out", str(learn), "--window", "1",
+                 "--scenario", "scenarios/thesis_chapter3.yaml", "--perception", "true"]) == 0
+    assert json.loads((learn / "summary.json").read_text())["trials"] == 1
+
+
+@pytest.mark.parametrize("argv, named", [
+    (["evaluate", "--out", "x", "--player", "momp"], "--library"),
+    (["evaluate", "--out", "x", "--player", "momp", "--library", "nope.npz"], "--library"),
+    (["evaluate", "--out", "x", "--meta", "guess"], "--meta"),
+    (["learn", "--out", "x", "--library", "nope.npz", "--trials", "2"], "--library"),
+    (["learn", "--out", "x", "--trials", "0"], "--trials"),
+    (["learn", "--trials", "3"], "--out"),
+    (["record-demos", "--out", "x.npz"], "--balls"),
+    (["record-demos", "--out", "x.npz", "--balls", "2", "--player", "momp"], "--player"),
+])
+def test_bad_arguments_of_the_learned_player_exit_2_naming_them(argv, named, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2
+    assert named in capsys.readouterr().err
