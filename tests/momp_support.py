@@ -47,7 +47,8 @@ def scripted_stroke(hit: PlannedHit, *, duration: float = 0.6, follow: float = 0
 
 def scripted_demonstrations(scenario: Scenario, serves, *, duration: float = 0.6):
     """One demonstration per serve the planner can hit on the hitting plane: the scripted stroke to
-    its planned hit, the contact at the hit, the ball's predicted state there as augmented state."""
+    its planned hit, the contact at the hit, the ball's predicted state there (and the stroke's
+    duration) as augmented state."""
     model = BallModel.from_world(scenario.world)
     launcher = Launcher(scenario.launcher, model=model)
     planner = HitPlanner(scenario.planner, model=model)
@@ -61,6 +62,6 @@ def scripted_demonstrations(scenario: Scenario, serves, *, duration: float = 0.6
             continue
         t, q, qd = scripted_stroke(hit, duration=duration)
         demos.append(demonstration_from_recording(
-            t, q, qd, t_contact=duration, augmented_state=np.concatenate([w.p_WHit, w.v_WHit]),
+            t, q, qd, t_contact=duration, ball_state=np.concatenate([w.p_WHit, w.v_WHit]),
             source="scripted", reward=0.9))
     return demos

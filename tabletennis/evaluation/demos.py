@@ -9,9 +9,9 @@ returned to the opponent's court while the arm stayed within its limits (the row
 speed and torque over their limits at most 1) becomes a demonstration, read from the recording as a
 real arm's would be: the plant's joint positions and velocities at every step, the ball-racket contact
 where the ball, moving towards the robot (+y), turns away from it (the last sample before that is the
-contact sample), the ball's position and velocity there as the augmented state, and the submovements
-by contact, zero velocity and change of direction (primitives/segmentation.py, speeds scaled by the
-joints' limits). Its reward is exp(-the return's distance from its target).
+contact sample), the submovements by contact, zero velocity and change of direction (primitives/
+segmentation.py, speeds scaled by the joints' limits), and the augmented state: the ball's position and
+velocity at the contact and the hitting submovement's duration (primitives/demonstrations.py). Its reward is exp(-the return's distance from its target).
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ def demonstration_from_serve(arrays: dict, row: dict, *, source: str, speed_scal
     s = np.concatenate([arrays["ball_p"][k], arrays["ball_v"][k]])
     distance = row.get("target_error_m")
     reward = math.exp(-distance) if distance is not None else math.nan
-    demo = demonstration_from_recording(t, q, qd, t_contact=float(t[k]), augmented_state=s,
+    demo = demonstration_from_recording(t, q, qd, t_contact=float(t[k]), ball_state=s,
                                         source=source, reward=reward, speed_scale=speed_scale)
     demo.submovement(HITTING)   # raises if the contact ends no submovement
     return demo

@@ -25,15 +25,16 @@ and returning motions, and its safety stop (`guard`) are StageMachine's. Per bal
      `use_dmp` hands the controller the source's reference (control/switch.py); the plan's segment
      is then the same motion, replicated exactly (primitives/momp.py's combined primitive, the
      source's steps and its goal changes), for the safety stop's look-ahead and the follow-through.
-     The goal follows a moved prediction (noisy perception) up to `replan_cutoff` before the hit;
-     the mixture's weights stay those of the first plan.
+     The goal follows a moved prediction (noisy perception) up to `replan_cutoff` before the hit,
+     at most once every `MompConfig.replan_interval`; the mixture's weights stay those of the first
+     plan.
   4. At t_hit FINISHING: the follow-through from the stroke's end (MompConfig.follow_through, as the
      adaptive player's), `dmp_reset`, then AWAITING back at rest.
 
 Input ports: StageMachine's (valid, t_hit, p_WHit, v_WHit, arm_state); path (abstract, a
     PredictedPath or None); mixture_weights (L).
 Output ports: StageMachine's (desired_state, desired_acceleration, stage, planned_hit, refusals);
-    augmented_state (S = 6); dmp_goal_position (7), dmp_goal_velocity (7), dmp_duration (1),
+    augmented_state (S = 7); dmp_goal_position (7), dmp_goal_velocity (7), dmp_duration (1),
     dmp_start (1), dmp_reset (1), dmp_start_position (7) (to the DmpSource); use_dmp (1) (to the
     switch); trial (abstract: the last ball's `TrialRecord`, for the learner).
 Parameters: first_ball_index (StageMachine's); exploration_seed (numeric: CrKR's draws use [seed,
@@ -78,6 +79,7 @@ class MompPlan(Plan):
     reset: bool = False
     anchor: tuple | None = None        # (t of its update, DmpState, model) of the running motion
     considered: tuple | None = None    # the last prediction a re-plan looked at
+    t_replanned: float = -math.inf     # when the last re-plan was tried (MompConfig.replan_interval)
     trial: TrialRecord | None = None
 
 
@@ -284,13 +286,15 @@ class MompStageMachine(StageMachine):
         """A new goal (and duration) when the prediction moved (module docstring, 3.)."""
         c, hit = self.config, plan.hit
         key = self._key(inputs)
-        if key is None or key == plan.considered or hit.t_hit - t <= c.replan_cutoff:
+        if (key is None or key == plan.considered or hit.t_hit - t <= c.replan_cutoff
+                or t < plan.t_replanned + self.momp.replan_interval - _EPS):
             return plan
         plan = replace(plan, considered=key)   # each prediction is considered once
         if not self.chooser.moved(inputs.prediction, inputs.path, hit, plan.trial, c):
             return plan
         new = self.chooser.again(t, plan.segment.at(t), inputs.prediction, inputs.path, hit,
                                  plan.trial)
+        plan = replace(plan, t_replanned=t)
         if isinstance(new, Refusal):
             return replace(plan, failed_replan=key,
                            last_reason=f"re-plan kept the old plan: {new.reason}")

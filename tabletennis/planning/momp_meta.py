@@ -5,17 +5,19 @@ Three sources, by `MompConfig.meta_parameters` and `MompConfig.hitting_point`:
 
   * ANALYTIC, PLANE: the thesis's chapter-2 planner on the virtual hitting plane: the predicted
     crossing (t_hit, p_WHit, v_WHit), the hit for the strategy's target and the comfort-posture IK
-    (planner.py). s~ = [p_WHit, v_WHit].
+    (planner.py). s~ = [p_WHit, v_WHit, t_hit - t] (the time to the hit from the decision at t:
+    the demonstrations' is their hitting stroke's duration, primitives/demonstrations.py).
   * ANALYTIC, PATH: the hitting point chosen along the predicted path as the adaptive player chooses
     it (adaptive.py: candidate hitting times, the hit and IK at each, the one whose motion from the
     arm's present state uses the least of the arm's limits). s~ = the ball's predicted position and
-    velocity at that time. The arm's WAM motors cap what the fixed plane can return (the thesis's
+    velocity at that time, and the time to it. The arm's WAM motors cap what the fixed plane can return (the thesis's
     player on our limits refuses most balls served wide or fast); the path lets the mixture meet
     the ball where the arm can.
-  * CRKR: a draw from Cost-regularised Kernel Regression (crkr.py) on the state s = [p_WHit, v_WHit]
-    of the predicted crossing of the hitting plane, the ball's state "above the net" carried to the
-    plane by the (spin-free) flight model: delta = [q_hit (7), qd_hit (7), dt (1)], the hit at
-    t_hit + dt; joint positions clipped into their limits, speeds to theirs. s~ = s.
+  * CRKR: a draw from Cost-regularised Kernel Regression (crkr.py) on the state s = [p_WHit, v_WHit,
+    t_hit - t] of the predicted crossing of the hitting plane, the ball's state "above the net" carried to the
+    plane by the (spin-free) flight model, and the time to that crossing: delta = [q_hit (7),
+    qd_hit (7), dt (1)], the hit at t_hit + dt; joint positions clipped into their limits, speeds to
+    theirs. s~ = s.
 
 Each choice returns the PlannedHit (for the stroke and the evaluation's log) and a `TrialRecord` (what
 the learner needs after the trial), or a Refusal saying why the ball is let go.
@@ -85,21 +87,31 @@ class MetaParameterChooser:
             best = self.search.choose(t, *arm, path, ball_index)
             if best.hit is None:
                 return Refusal(best.reason)
-            return best.hit, self._record(best.hit, ball_index)
+            return best.hit, self._record(t, best.hit, ball_index)
         t_hit, p, v = prediction
         if self.momp.meta_parameters is MetaParameters.ANALYTIC:
             hit = first_acceptable(self.planner.candidates(t_hit, p, v, ball_index))
             if isinstance(hit, Refusal):
                 return hit
-            return hit, self._record(hit, ball_index)
-        return self._draw(t_hit, p, v, ball_index, crkr, seed)
+            return hit, self._record(t, hit, ball_index)
+        return self._draw(t, t_hit, p, v, ball_index, crkr, seed)
 
     def again(self, t, arm, prediction, path, hit: PlannedHit, trial: TrialRecord):
         """A re-plan of the same ball for a moved prediction: a PlannedHit or a Refusal. CrKR keeps
-        its draw and follows the crossing's time; the analytic choices are made again near the
-        planned hitting time (PATH) or for the new crossing (PLANE), from the present plan."""
+        its draw and follows the crossing's time; the analytic choices are made again at the
+        planned hitting time (PATH: the same target and IK comfort, else the adaptive search near
+        that time) or for the new crossing (PLANE), from the present plan."""
         if self.uses_path:
             inside = path.path.t_start <= hit.t_hit <= path.path.t_end
+            if inside:
+                # The same hitting time, target and IK comfort: one warm-started solve (the
+                # mixture, not the adaptive player's quintic, is what runs and is checked).
+                p, v = path.path.sample([hit.t_hit])
+                planned = self.planner.plan_for(hit.target, hit.t_hit, p[0], v[0], hit.ball_index,
+                                                hit.q_hit, comfort=hit.comfort,
+                                                weights=hit.weights, warm=hit)
+                if isinstance(planned, PlannedHit):
+                    return planned
             best = self.search.choose(t, *arm, path, hit.ball_index,
                                       like=hit if inside else None)
             return best.hit if best.hit is not None else Refusal(best.reason)
@@ -130,14 +142,14 @@ class MetaParameterChooser:
                     or np.max(np.abs(p - hit.p_WHit)) > c.replan_position
                     or np.max(np.abs(v - hit.v_WHit)) > c.replan_velocity)
 
-    def _record(self, hit: PlannedHit, ball_index: int) -> TrialRecord:
-        s = np.concatenate([hit.p_WHit, hit.v_WHit])
+    def _record(self, t: float, hit: PlannedHit, ball_index: int) -> TrialRecord:
+        s = np.concatenate([hit.p_WHit, hit.v_WHit, [hit.t_hit - t]])
         return TrialRecord(ball_index, s, np.concatenate([hit.q_hit, hit.qd_hit, [0.0]]))
 
-    def _draw(self, t_hit, p, v, ball_index, crkr, seed):
+    def _draw(self, t, t_hit, p, v, ball_index, crkr, seed):
         if crkr is None:
             raise ConfigError("the CRKR meta-parameters need a CrKR policy (set_crkr)")
-        s = np.concatenate([p, v])
+        s = np.concatenate([p, v, [t_hit - t]])
         rng = np.random.default_rng([int(seed), int(ball_index)])
         delta, mean, var = crkr.sample(s, rng)
         lim = self.limits

@@ -4,13 +4,15 @@ demonstration, thesis Algorithm 4).
 
 A `Demonstration` is what a recording of an arm gives, whether the simulated player's own stroke
 (evaluation/demos.py records those) or a real arm moved by a teacher (kinesthetic teach-in): joint
-positions and velocities over time, the time the racket met the ball, and the ball's state just before
-that contact, the primitive's augmented state s~ = [p_WBall (3), v_WBall (3)] (thesis Section 3.3.3:
-"the Cartesian ball positions and velocities at the hitting point"). `demonstration_from_recording`
-builds one from raw arrays: it finds the contact in the ball's track when it is not given (the largest
-jump of the ball's velocity), fits the ball's state at the contact (`ball_state_at`), and cuts the arm's
-motion into submovements (primitives/segmentation.py). The hitting primitive is learned from the
-submovement that ends at the contact (`hitting_primitive`).
+positions and velocities over time, the time the racket met the ball, and the primitive's augmented
+state s~ = [p_WBall (3), v_WBall (3), T (1)]: the ball's position and velocity just before the contact
+(thesis Section 3.3.3: "the Cartesian ball positions and velocities at the hitting point") and the time
+from the start of the hitting submovement to the contact (Section 3.2.1's "time until hitting the
+ball", part of the augmented state: a stroke fits the time the ball leaves). `demonstration_from_
+recording` builds one from raw arrays: it finds the contact in the ball's track when it is not given
+(the largest jump of the ball's velocity), fits the ball's state at the contact (`ball_state_at`), cuts
+the arm's motion into submovements (primitives/segmentation.py) and appends T. The hitting primitive is
+learned from the submovement that ends at the contact (`hitting_primitive`).
 
 Format "tabletennis.demonstrations", version 1: one NumPy .npz archive, written without pickles and
 read with allow_pickle=False, by the same checked reader as the primitive library (library.py: every
@@ -25,7 +27,7 @@ member's CRC-32 checked, every key, dtype, shape and value checked, errors namin
     d{i}.q                  float64, (K, D) joint positions, rad
     d{i}.qd                 float64, (K, D) joint velocities, rad/s
     d{i}.t_contact          float64, ()     the ball-racket contact, s (NaN: none in the recording)
-    d{i}.augmented_state    float64, (S,)   s~ (S = 6 above; S = 0 if unknown)
+    d{i}.augmented_state    float64, (S,)   s~ (S = 7 above; S = 0 if unknown)
     d{i}.segment_bounds     int64, (P, 2)   first and last sample of each submovement
     d{i}.segment_labels     str, (P,)       "preparation", "hitting", "follow_through", "return", ...
     d{i}.segment_reasons    str, (P, 2)     why each begins and ends: "start", "end", "contact",
@@ -58,8 +60,8 @@ from tabletennis.primitives.segmentation import (HITTING, Segment, SegmentationC
 
 FORMAT_NAME = "tabletennis.demonstrations"
 FORMAT_VERSION = 1
-#: Size of the augmented state: the ball's position and velocity at the contact.
-AUGMENTED_SIZE = 6
+#: Size of the augmented state: the ball's position and velocity at the contact, the hit's time.
+AUGMENTED_SIZE = 7
 
 
 @dataclass(frozen=True, eq=False)
@@ -130,12 +132,14 @@ def contact_time(ball_t, ball_p) -> float:
 
 
 def demonstration_from_recording(t, q, qd=None, *, t_contact: float | None = None, ball_t=None,
-                                 ball_p=None, augmented_state=None, source: str = "",
-                                 reward: float = math.nan, speed_scale=None,
+                                 ball_p=None, ball_state=None, augmented_state=None,
+                                 source: str = "", reward: float = math.nan, speed_scale=None,
                                  config: SegmentationConfig | None = None) -> Demonstration:
     """A Demonstration from a recording (module docstring). t (K,), q (K, D), qd (K, D) or None
-    (finite differences); t_contact or a ball track (ball_t (N,), ball_p (N, 3)) to find it in;
-    augmented_state, or the ball track to fit it from; speed_scale (D,): see segmentation.py."""
+    (finite differences); t_contact or a ball track (ball_t (N,), ball_p (N, 3)) to find it in; the
+    ball's state at the contact, [p, v] (6,), given or fitted from the track; the augmented state
+    [ball state, T] made from it, or given whole (augmented_state); speed_scale (D,): see
+    segmentation.py."""
     t = np.asarray(t, dtype=float)
     q = np.asarray(q, dtype=float)
     if qd is None and q.ndim == 2 and t.ndim == 1 and t.shape[0] == q.shape[0] >= 3:
@@ -143,15 +147,19 @@ def demonstration_from_recording(t, q, qd=None, *, t_contact: float | None = Non
     has_ball = ball_t is not None and ball_p is not None
     if t_contact is None and has_ball:
         t_contact = contact_time(ball_t, ball_p)
+    parts = segment(t, q, qd, t_contact=t_contact, speed_scale=speed_scale, config=config)
+    if ball_state is None and augmented_state is None and t_contact is not None and has_ball:
+        ball_state = ball_state_at(ball_t, ball_p, t_contact)
     if augmented_state is None:
-        if t_contact is not None and has_ball:
-            augmented_state = ball_state_at(ball_t, ball_p, t_contact)
+        hit = next((p for p in parts if p.label == HITTING), None)
+        if ball_state is not None and hit is not None:
+            augmented_state = np.concatenate([np.asarray(ball_state, dtype=float).ravel(),
+                                              [t[hit.end] - t[hit.start]]])
         else:
             augmented_state = np.zeros(0)
     s = np.asarray(augmented_state, dtype=float)
     if s.ndim != 1 or not np.all(np.isfinite(s)):
         raise DmpError(f"augmented_state must be a finite vector, got {augmented_state!r}")
-    parts = segment(t, q, qd, t_contact=t_contact, speed_scale=speed_scale, config=config)
     return Demonstration(t=t, q=q, qd=np.asarray(qd, dtype=float),
                          t_contact=math.nan if t_contact is None else float(t_contact),
                          augmented_state=s, segments=tuple(parts), source=str(source),

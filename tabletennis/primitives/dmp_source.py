@@ -34,9 +34,10 @@ Input ports (all optional; unconnected ones take the default in brackets):
                              (how one source plays one stroke per ball) [never]
     start_position     (D,)  the joint positions to start from, rad [the demonstrations' mean start]
     mixture_weights    (L,)  non-negative weights gamma_i of the L primitives, normalised here [equal]
-Goal, goal velocity and duration may change at any time, before or during the movement. While the
-source holds its start, an update whose inputs are those it already holds changes nothing (and costs
-little: a player's source waits most of the time).
+Goal, goal velocity and duration may change at any time, before or during the movement (they are
+read when it starts and at every update while it runs). While the source holds its start, an update
+whose start posture is the one it holds changes nothing (and costs little: a player's source waits
+most of the time).
 
 Output ports:
     desired_position      (D,)   rad
@@ -177,21 +178,23 @@ class DmpSource(LeafSystem):
         return w / w.sum()
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
-        state = self.dmp_state(context)
         mode = context.get_discrete_state(self._mode_index).get_value().copy()
         started = mode[0] > 0.5
+        x = context.get_discrete_state(self._dmp_index).get_value()
         if started and self._reset.HasValue(context) and self._reset.Eval(context)[0] >= 0.5:
             started, mode[0] = False, 0.0
-            state = state.replace(phase=2.0)   # no waiting state matches: rebuilt below
-        goal_position, goal_velocity, duration = self._read_goal(context, state)
+            x = x.copy()
+            x[0] = 2.0   # no waiting state matches: rebuilt below
         if not started:
             start = (np.asarray(self._start_position.Eval(context), dtype=float)
                      if self._start_position.HasValue(context) else self._default_start)
             go = (not self._start.HasValue(context)) or self._start.Eval(context)[0] >= 0.5
-            if not go and self._holds(state, start, goal_position, goal_velocity, duration):
+            if not go and self._holds(x, start):
                 if mode[0] != self._mode_value(context)[0]:
                     discrete_state.get_mutable_vector(self._mode_index).SetFromVector(mode)
-                return   # holding the same start towards the same goal: nothing to recompute
+                return   # holding the same start: nothing to recompute
+            state = state_from_vector(x, self._n)
+            goal_position, goal_velocity, duration = self._read_goal(context, state)
             if go:
                 mode[2:] = self._read_weights(context, mode[2:])
                 # z = 1 at this update, so the output at start time + k dt is the DMP at k dt.
@@ -200,6 +203,8 @@ class DmpSource(LeafSystem):
             else:
                 state = self._waiting_state(start, goal_position, goal_velocity, duration)
         else:
+            state = state_from_vector(x, self._n)
+            goal_position, goal_velocity, duration = self._read_goal(context, state)
             if not self._combine:
                 mode[2:] = self._read_weights(context, mode[2:])
             model = self._model(mode[2:], state.start_position, goal_position)
@@ -214,12 +219,13 @@ class DmpSource(LeafSystem):
     def _mode_value(self, context: Context) -> np.ndarray:
         return context.get_discrete_state(self._mode_index).get_value()
 
-    def _holds(self, state: DmpState, start, goal_position, goal_velocity, duration) -> bool:
-        """Whether `state` is the waiting state for these inputs already."""
-        return (state.phase == 1.0 and duration == state.duration
-                and np.array_equal(self._tile(start), state.start_position)
-                and np.array_equal(goal_position, state.goal_position)
-                and np.array_equal(goal_velocity, state.goal_velocity))
+    def _holds(self, x: np.ndarray, start) -> bool:
+        """Whether the state vector x is a waiting state holding `start` (D,) already (the goal and
+        duration it was built with do not matter before the start: every primitive holds the start
+        at rest; they are read when the movement starts)."""
+        n = self._n
+        held = x[N_STATE_FIXED + 3 * n:N_STATE_FIXED + 4 * n]   # y_0, see state_to_vector
+        return x[0] == 1.0 and np.array_equal(held, self._tile(start))
 
     # Outputs ------------------------------------------------------------------------------------
 

@@ -57,6 +57,10 @@ class MompConfig:
     min_preparation: the least time the preparation may take to bring the arm to the mixture's start.
     follow_through: after the hit the arm goes on for this long at its hitting velocity (decelerated
         to rest, time-scaled to be feasible; the adaptive player's finish).
+    replan_interval: the least time between two re-plans of one stroke's goal: the filter's estimate
+        moves the predicted hit by more than the stage machine's thresholds at nearly every 60 Hz
+        frame, and each re-plan (a hit solve, an IK, the mixture's motion checked again) costs
+        about 15 ms.
     crkr_output_scale: the exploration's standard deviations where CrKR knows nothing (Sigma = 1):
         hitting joint positions [rad], joint velocities [rad/s], the hitting time's offset [s]; the
         draw's spread shrinks near cheap trials (crkr.py).
@@ -73,10 +77,12 @@ class MompConfig:
     dmp_time_step: float = 0.002
     min_preparation: float = 0.1
     follow_through: float = 0.12
+    replan_interval: float = 0.03
 
     def __post_init__(self) -> None:
         require_positive("MompConfig", dmp_time_step=self.dmp_time_step,
-                         min_preparation=self.min_preparation, follow_through=self.follow_through)
+                         min_preparation=self.min_preparation, follow_through=self.follow_through,
+                         replan_interval=self.replan_interval)
         for name, kind in (("meta_parameters", MetaParameters), ("hitting_point", HittingPoint),
                            ("start", StartPosture)):
             if not isinstance(getattr(self, name), kind):

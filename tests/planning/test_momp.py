@@ -91,8 +91,9 @@ def test_one_stroke_runs_its_stages_and_the_source_reaches_the_hit_on_time(setup
     assert order == [Stage.AWAITING, Stage.PREPARATION, Stage.HITTING, Stage.FINISHING]
     trial = sm.trial_output.Eval(smc)
     assert trial.executed and trial.weights.sum() == pytest.approx(1.0)
-    np.testing.assert_allclose(trial.augmented, np.concatenate([crossing.p_WHit,
-                                                                crossing.v_WHit]))
+    np.testing.assert_allclose(trial.augmented[:6], np.concatenate([crossing.p_WHit,
+                                                                    crossing.v_WHit]))
+    assert 0.5 < trial.augmented[6] <= t_hit - 0.1 + 1e-9   # the time to the hit when decided
     hit = planner.plan(t_hit, crossing.p_WHit, crossing.v_WHit, 1)
     # dmp_start rises at the update t_go, and the source's phase is 1 from that update on: Drake
     # runs the stage machine's unrestricted update before the source's discrete one. (A log at t

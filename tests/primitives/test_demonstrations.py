@@ -39,8 +39,11 @@ def test_a_recording_with_a_ball_track_gives_the_contact_and_the_ball_state_ther
     np.testing.assert_allclose(ball_state_at(bt, bp, 1.0), truth, atol=1e-9)   # exact for a parabola
     demo = demonstration_from_recording(t, q, None, ball_t=bt, ball_p=bp, t_contact=1.0,
                                         source="kinesthetic")
-    np.testing.assert_allclose(demo.augmented_state, truth, atol=1e-9)
     th, qh, qdh = demo.hitting()
+    # The augmented state: the ball at the contact, and the hitting stroke's duration.
+    np.testing.assert_allclose(demo.augmented_state[:6], truth, atol=1e-9)
+    assert demo.augmented_state[6] == pytest.approx(th[-1] - th[0])
+    assert abs(demo.augmented_state[6] - 0.3) < 0.05   # the scripted hit: 0.7 -> 1.0 s
     assert th[-1] == 1.0 and np.allclose(qh[-1], Q_HIT, atol=1e-12)
     np.testing.assert_allclose(qdh[-1], QD_HIT, atol=0.02)   # finite differences of a 500 Hz record
 

@@ -25,11 +25,13 @@ def test_weights_are_a_gaussian_around_each_primitive_normalised():
     c = responsibilities(g, np.array([2.0]), STATES, SPREAD, CFG)
     assert abs(c.sum() - 1.0) < 1e-12 and np.argmax(c) == 2
     assert c[1] == pytest.approx(c[3]) and c[0] == pytest.approx(c[4])   # symmetric
-    # log(c_1 / c_2) = -lambda_1 d^2 / 2 with d = 1 / spread and lambda_1 = 1 / width^2.
+    # The prior (lambda_i = [ln r_0, 0]): log(c_1 / c_2) = -d^2 / (2 w^2), d = 1 / spread.
     assert math.log(c[1] / c[2]) == pytest.approx(-0.5 / CFG.width**2 / SPREAD[0] ** 2)
-    phi = features(np.array([1.5]), STATES, SPREAD)
+    phi = features(np.array([1.5]), STATES, SPREAD, CFG.width)
     np.testing.assert_allclose(phi[:, 0], 1.0)
-    np.testing.assert_allclose(phi[:, 1], -0.5 * ((1.5 - STATES[:, 0]) / SPREAD[0]) ** 2)
+    np.testing.assert_allclose(phi[:, 1], np.exp(-0.5 * ((1.5 - STATES[:, 0]) / SPREAD[0]) ** 2
+                                                 / CFG.width**2))
+    assert np.all(phi[:, 1] <= 1.0) and phi[1, 1] == phi[2, 1]
 
 
 def test_the_update_is_weighted_bayesian_linear_regression():
@@ -43,7 +45,7 @@ def test_the_update_is_weighted_bayesian_linear_regression():
         c = responsibilities(g, s, STATES, SPREAD, CFG)
         r = float(rng.uniform(0.01, 1.0))
         g = update(g, s, c, r, r > 0.5, STATES, SPREAD, CFG)
-        rows.append(features(s, STATES, SPREAD)); ws.append(c); ys.append(math.log(r))
+        rows.append(features(s, STATES, SPREAD, CFG.width)); ws.append(c); ys.append(math.log(r))
     for i in range(5):
         Phi = np.array([f[i] for f in rows])
         W = np.diag([w[i] for w in ws])
@@ -75,7 +77,7 @@ def test_on_a_problem_with_one_best_primitive_its_weight_grows_and_the_others_sh
     assert np.all(after[[0, 1, 3, 4]] < before[[0, 1, 3, 4]])
     assert np.argmax(g.means[:, 0]) == 2   # the best primitive's predicted log reward is highest
     assert not g.pruned[2] and g.pruned[[0, 1, 3, 4]].all()
-    assert np.mean(rewards[-50:]) > np.mean(rewards[:50]) + 0.2
+    assert np.mean(rewards[-100:]) > np.mean(rewards[:20]) + 0.1 and np.mean(rewards[-100:]) > 0.7
 
 
 def test_a_primitive_whose_trials_miss_is_pruned_and_leaves_the_mixture():
@@ -88,7 +90,7 @@ def test_a_primitive_whose_trials_miss_is_pruned_and_leaves_the_mixture():
         g = update(g, np.array([0.0]), c, miss, False, STATES, SPREAD, CFG)
         n += 1
     assert g.pruned[0] and n <= 5 and not g.pruned[2:].any()
-    assert math.exp(g.means[0, 0]) < CFG.prune_reward
+    assert math.exp(g.means[0].sum()) < CFG.prune_reward   # its predicted reward at its state
     assert responsibilities(g, np.array([0.0]), STATES, SPREAD, CFG)[0] == 0.0
     assert g.mean_success()[0] == 0.0 and np.isnan(g.mean_success()[4])
     assert g.trials == n and g.responsibility[0] >= CFG.prune_after
@@ -103,6 +105,8 @@ def test_rewards_and_bad_inputs():
         update(g, np.array([0.0]), np.full(4, 0.25), 0.5, False, STATES, SPREAD, CFG)
     with pytest.raises(DmpError, match="augmented state"):
         features(np.array([0.0, 1.0]), STATES, SPREAD)
+    with pytest.raises(DmpError, match="augmented state"):
+        responsibilities(g, np.array([np.nan]), STATES, SPREAD, CFG)
     with pytest.raises(ConfigError, match="width"):
         GatingConfig(width=0.0)
     with pytest.raises(ConfigError, match="prior_log_reward"):
