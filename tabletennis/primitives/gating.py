@@ -35,11 +35,15 @@ bounded (k_i <= 1): trials far from a primitive's state (k_i small) say little a
 and its prediction there cannot run away (a feature that grows with the distance, such as d_i^2
 itself, lets one distant success make the primitive look excellent at its own state).
 
-Pruning: a primitive whose predicted reward at its own augmented state, exp(lambda_i0 + lambda_i1),
-has fallen below `prune_reward` after it has carried at least `prune_after` trials' worth of
-responsibility is removed from the mixture (weight 0 from then on). `GatingState` also keeps, per
-primitive, the responsibility-weighted sums of its trials' successes and rewards: how well a pruned
-primitive did.
+Pruning ("all primitives pi_i where gamma_i converged to zero were effectively removed"): a primitive
+is removed from the mixture (weight 0 from then on) when its predicted reward at its own augmented
+state, exp(lambda_i0 + lambda_i1), is below `prune_reward` and either its own responsibility there,
+c_i(s~_i), has fallen below `prune_weight` after it has carried `prune_after` trials' worth of
+responsibility (even where it was demonstrated, its neighbours are expected to do better), or it
+has carried `prune_alone` trials' worth (no neighbour is near enough to take its weight). The first
+criterion is relative on purpose: a primitive in a neighbourhood where everything fails at first is
+not removed early for its company's failures. `GatingState` also keeps, per primitive, the
+responsibility-weighted sums of its trials' successes and rewards: how well a pruned primitive did.
 
 Shapes: L primitives, S = augmented-state size, F = 2 features.
 """
@@ -74,8 +78,20 @@ class GatingConfig:
     miss_distance: the distance a miss counts as [m] (the thesis: 5 m, "the reward was set close to
         zero"); rewards are floored at exp(-miss_distance).
     min_weight: responsibilities below this are dropped and the rest renormalised.
-    prune_reward, prune_after: module docstring (a primitive predicted to land its returns 2.5 m from
-        the target, i.e. more often missing than returning, after one trial's responsibility).
+    prune_reward: a primitive predicted to land its returns 2.5 m from the target at its own state
+        (more often missing than returning) may be pruned (module docstring).
+    prune_weight, prune_after: module docstring (a half: at its own state the primitive's
+        neighbours together are predicted to do better than it, after four trials' worth of
+        responsibility; earlier, a primitive mixed with poor neighbours looks as poor as they do).
+    prune_alone: 12 trials: on the five-primitive problem below, 6 or 8 let the good primitive be
+        pruned after early failures it shared with its neighbours in 2 of 8 seeds, 12 in none.
+    posterior: credit each trial's outcome by the mixture of experts' posterior responsibility
+        (Jacobs et al. 1991: c_i times the outcome's likelihood under primitive i's prediction,
+        normalised) rather than by c_i alone, so that a return is credited to the primitives that
+        predict returns. Measured on five primitives of which one returns 95 % of its balls (the
+        others 5 %), 200 trials, seeds 1-8: with it the good one is never pruned, its mean weight
+        reaches 0.68-1.0 and the last 100 trials return 65-99 %; by c_i alone it was pruned in 1
+        of 8 seeds and its weight reached 0.5-0.8 in the others.
     spread_floor: the least spread sigma_k per component of s~ (the ball's position [m] and
         velocity [m/s] at the hit, the time to it [s]): a library whose hits all lie on the
         hitting plane has a spread of millimetres across it, which would make a few millimetres
@@ -86,18 +102,23 @@ class GatingConfig:
     prior_log_reward: float = -0.3
     prior_std_height: float = 1.0
     prior_std_local: float = 1.0
-    noise_std: float = 1.0
+    noise_std: float = 2.0
     miss_distance: float = 5.0
     min_weight: float = 1e-3
     prune_reward: float = math.exp(-2.5)
-    prune_after: float = 1.0
+    prune_weight: float = 0.5
+    prune_after: float = 4.0
+    prune_alone: float = 12.0
     spread_floor: tuple[float, ...] = (0.05, 0.05, 0.05, 0.25, 0.25, 0.25, 0.05)
+    posterior: bool = True
 
     def __post_init__(self) -> None:
         require_positive("GatingConfig", width=self.width, prior_std_height=self.prior_std_height,
                          prior_std_local=self.prior_std_local, noise_std=self.noise_std,
-                         miss_distance=self.miss_distance, prune_after=self.prune_after)
+                         miss_distance=self.miss_distance, prune_after=self.prune_after,
+                         prune_alone=self.prune_alone)
         require_in_range("GatingConfig", "min_weight", self.min_weight, 0.0, 0.5)
+        require_in_range("GatingConfig", "prune_weight", self.prune_weight, 0.0, 1.0)
         require_in_range("GatingConfig", "prune_reward", self.prune_reward, 0.0, 1.0)
         if not all(isinstance(f, (int, float)) and math.isfinite(f) and f > 0.0
                    for f in self.spread_floor):
@@ -248,6 +269,12 @@ def update(state: GatingState, s: np.ndarray, c: np.ndarray, reward: float, succ
         raise DmpError(f"a reward must lie in (0, 1], got {reward!r}")
     y = max(math.log(reward), -config.miss_distance)
     phi = features(s, states, config.scale(spread), config.width)       # (L, F)
+    if config.posterior:
+        # The mixture of experts' posterior responsibility (Jacobs et al. 1991): c_i times the
+        # likelihood of the outcome under primitive i's own prediction, normalised.
+        mu = predicted_log_reward(state, phi)
+        like = c * np.exp(-0.5 * config.beta * (y - mu) ** 2)
+        c = like / like.sum() if like.sum() > 0.0 else c
     w = config.beta * c                                                 # (L,)
     prec = state.precisions + w[:, None, None] * phi[:, :, None] * phi[:, None, :]
     rhs = np.einsum("lij,lj->li", state.precisions, state.means) + (w * y)[:, None] * phi
@@ -256,8 +283,29 @@ def update(state: GatingState, s: np.ndarray, c: np.ndarray, reward: float, succ
     new = replace(state, means=means, precisions=prec, responsibility=resp,
                   success=state.success + c * float(bool(success)), reward=state.reward + c * reward,
                   trials=state.trials + 1)
-    own = means[:, 0] + means[:, 1]   # the predicted ln r at the primitive's own state (k = 1)
-    pruned = new.pruned | ((np.exp(own) < config.prune_reward) & (resp >= config.prune_after))
+    candidates = (resp >= config.prune_after) & new.alive()
+    if not np.any(candidates):
+        return new
+    own = own_weights(new, states, spread, config)
+    bad = np.exp(means[:, 0] + means[:, 1]) < config.prune_reward   # predicted at its own state
+    alone = new.responsibility >= config.prune_alone
+    pruned = new.pruned | (candidates & bad & ((own < config.prune_weight) | alone))
     if np.all(pruned):
         pruned = new.pruned   # never prune the last primitives away: keep the mixture's support
     return replace(new, pruned=pruned)
+
+
+def own_weights(state: GatingState, states: np.ndarray, spread: np.ndarray,
+                config: GatingConfig) -> np.ndarray:
+    """c_i(s~_i) (L,): each primitive's responsibility at its own augmented state, among the
+    primitives not pruned (before the min_weight cut); 0 for pruned ones."""
+    scale = config.scale(spread)
+    diff = (states[:, None, :] - states[None, :, :]) / scale          # (at i, primitive j, S)
+    d2 = np.sum(diff * diff, axis=2)
+    k = np.exp(-0.5 * d2 / config.width**2)
+    logw = -0.5 * d2 / config.width**2 + state.means[None, :, 0] + state.means[None, :, 1] * k
+    logw = np.where(state.alive()[None, :], logw, -np.inf)
+    logw -= np.max(logw, axis=1, keepdims=True)
+    w = np.exp(logw)
+    own = np.diagonal(w) / w.sum(axis=1)
+    return np.where(state.alive(), own, 0.0)

@@ -48,14 +48,14 @@ def fixed_scenario(library):
 def test_a_short_seeded_learning_run_raises_the_success_rate(libraries, tmp_path):
     _, _, mixed = libraries
     out = tmp_path / "learn"
-    learner = Learner(fixed_scenario(mixed), out, LearnConfig(trials=6, eval_balls=2, window=3))
+    learner = Learner(fixed_scenario(mixed), out, LearnConfig(trials=21, eval_balls=2, window=3))
     s = learner.run()
     assert s["success_before"] == 0.0 and s["success_after"] == 1.0
     assert s["pruned"] >= 2 and s["pruned_mean_success"] == 0.0
     g = learner.state.gating
     assert g.pruned[-2:].all()   # the wild ones
     rows = list(csv.DictReader((out / "learning_curve.csv").open()))
-    assert [int(r["trial"]) for r in rows] == list(range(6))
+    assert [int(r["trial"]) for r in rows] == list(range(21))
     assert rows[0]["success"] == "0" and rows[-1]["success"] == "1"
     rates = [float(r["running_success_rate"]) for r in rows]
     assert rates[0] == 0.0 and rates[-1] > 0.5 and rates == sorted(rates)

@@ -1,6 +1,8 @@
 """MixtureGating alone, its input fixed: the weights for an augmented state, the learned state and
 the single-primitive switch as parameters of the Context; and the learned-state file."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -35,10 +37,11 @@ def test_learned_state_and_a_single_primitive_are_parameters(library):  # noqa: 
     ctx = g.CreateDefaultContext()
     g.GetInputPort("augmented_state").FixValue(ctx, np.full(6, 1.0))
     state = initial_state(library.size, CFG)
-    for _ in range(4):   # primitive 1 misses at its own state: pruned
+    for _ in range(3):   # three misses at the state, then primitive 1 pruned (test_gating.py)
         c = responsibilities(state, np.full(6, 1.0), library.states, library.spread, CFG)
         state = update(state, np.full(6, 1.0), c, reward_of(None, CFG), False, library.states,
                        library.spread, CFG)
+    state = replace(state, pruned=np.array([False, True, False, False]))
     g.set_gating_state(ctx, state)
     w = g.GetOutputPort("mixture_weights").Eval(ctx)
     assert state.pruned[1] and w[1] == 0.0
