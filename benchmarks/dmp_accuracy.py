@@ -11,7 +11,7 @@ output at T_f against the goal: the *desired* final state, which is what the the
 reports ("mean errors ... in the desired position and velocity"); no robot is in them. Beside them,
 the *executed* errors: the same rollouts played through the world (the WAM with its motors'
 torque-speed envelope) as the inverse-dynamics controller's reference, the joints' state at T_f
-against the goal (primitives/accuracy.py StrokeExecutor), over the first `executed_n` rollouts of
+against the goal (evaluation/accuracy.py StrokeExecutor), over the first `executed_n` rollouts of
 each configuration, with how many of those are strokes the arm can run at all (planning/limits.py)
 and the largest share of a stroke a motor spent at its torque limit.
 
@@ -27,7 +27,7 @@ from typing import Callable
 
 import numpy as np
 
-from tabletennis.primitives.accuracy import (TABLE_3_2, Stroke, StrokeExecutor, final_errors,
+from tabletennis.evaluation.accuracy import (TABLE_3_2, Stroke, StrokeExecutor, final_errors,
                                              goal_change_rollout, perturbation_errors,
                                              perturbation_trials)
 from tabletennis.primitives.demos import demonstration_library, striking_demonstration

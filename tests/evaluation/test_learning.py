@@ -41,8 +41,13 @@ def libraries(tmp_path_factory):
 
 
 def fixed_scenario(library):
+    """The fixed serve, and one net clearance for every draw (-0.53: with the lower two the IK puts
+    the blade within 10 mm of the table for this serve, and the ball is refused before any
+    primitive is asked), so that every trial is the same ball and only the learning changes."""
     s = chapter3(library=str(library))
-    return dataclasses.replace(s, launcher=dataclasses.replace(s.launcher, mode=ServeMode.FIXED))
+    strategy = dataclasses.replace(s.planner.strategy, net_heights=(-0.53,))
+    return dataclasses.replace(s, launcher=dataclasses.replace(s.launcher, mode=ServeMode.FIXED),
+                               planner=dataclasses.replace(s.planner, strategy=strategy))
 
 
 def test_a_short_seeded_learning_run_raises_the_success_rate(libraries, tmp_path):

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from tabletennis.errors import DmpError
-from tabletennis.primitives.accuracy import Stroke, StrokeExecutor
+from tabletennis.evaluation.accuracy import Stroke, StrokeExecutor
 from tabletennis.primitives.demos import demonstration_library, striking_demonstration
 
 

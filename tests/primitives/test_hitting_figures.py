@@ -4,7 +4,7 @@ reproduction, goal changes (Fig. 3.4), accelerations for a near-zero amplitude (
 import numpy as np
 import pytest
 
-from tabletennis.primitives.accuracy import TABLE_3_2, final_errors, perturbation_errors
+from tabletennis.evaluation.accuracy import TABLE_3_2, final_errors, perturbation_errors
 from tabletennis.primitives.demos import demonstration_library, striking_demonstration
 from tabletennis.primitives.dmp import (
     DmpConfig, Formulation, Regression, initial_state, learn_primitive, rollout)
