@@ -72,3 +72,49 @@ def record(scenario, serves: list[int], path: Path, *, player: str = "biomimetic
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(meshcat.StaticHtml())
     return path
+
+
+def contact_time(arrays: dict) -> float | None:
+    """The time of the racket's contact in an episode's trajectory arrays: where the ball, flying
+    towards the robot (+y), turns back towards the opponent (None if it never does)."""
+    vy, y = arrays["ball_v"][:, 1], arrays["ball_p"][:, 1]
+    turn = np.flatnonzero((vy[:-1] > 0.0) & (vy[1:] < 0.0) & (y[1:] > -1.0))
+    return float(arrays["t"][turn[0] + 1]) if turn.size else None
+
+
+def snapshot(scenario, serve: int, path: Path, *, player: str = "adaptive",
+             at: float | None = None, meshcat=None) -> tuple[Path, float]:
+    """One frame of a serve's episode as a static Meshcat HTML page (no animation, no grid or
+    axes): at `at` [s, episode time], by default the racket's contact (`contact_time`). Returns the
+    path and the frame's time."""
+    from pydrake.geometry import Meshcat, MeshcatParams
+
+    from tabletennis.evaluation.episode import Session
+    from tabletennis.world.world import World
+
+    arrays = Session(scenario, player=player).run(serve, trajectories=True)[1]
+    if at is None:
+        at = contact_time(arrays)
+        if at is None:
+            raise ConfigError(f"snapshot: serve {serve} was not hit by {player!r}; pass at=")
+    if meshcat is None:
+        params = MeshcatParams()
+        params.host = "127.0.0.1"
+        meshcat = Meshcat(params)
+    meshcat.SetCameraPose(CAMERA_FROM, CAMERA_TO)
+    meshcat.SetProperty("/Grid", "visible", False)
+    meshcat.SetProperty("/Axes", "visible", False)
+    viewer = World(scenario.world, meshcat=meshcat, publish_period=1.0 / FPS)
+    viewer.finalize()
+    plant = viewer.plant
+    root = viewer.simulator.get_mutable_context()
+    plant_ctx = plant.GetMyMutableContextFromRoot(root)
+    t = arrays["t"]
+    plant.SetPositions(plant_ctx, viewer.handles.wam, _interp(t, arrays["q"], at))
+    plant.SetPositions(plant_ctx, viewer.handles.ball_body.model_instance(),
+                       np.concatenate([[1.0, 0.0, 0.0, 0.0], _interp(t, arrays["ball_p"], at)]))
+    viewer.visualizer.ForcedPublish(viewer.visualizer.GetMyContextFromRoot(root))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(meshcat.StaticHtml())
+    return path, float(at)
