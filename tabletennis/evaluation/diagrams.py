@@ -4,8 +4,9 @@ structure (systems and connections) as text, which a test compares with what wou
     tabletennis render-diagrams [--out DIR]
 
 Drawn: `biomimetic_player` (the world, the camera + EKF + predictor, the stage machine, the
-controller: what `tabletennis evaluate` runs) and `biomimetic_player_true_state` (the true ball state
-in place of the camera and the filter). Each picture goes with `NAME.structure.txt`: one line per
+controller: what `tabletennis evaluate` runs), `biomimetic_player_true_state` (the true ball state
+in place of the camera and the filter) and `adaptive_player` (the same loop with the predictor of
+the whole path and the adaptive stage machine). Each picture goes with `NAME.structure.txt`: one line per
 system (`system NAME TYPE`) and per connection (`connect SYSTEM.PORT -> SYSTEM.PORT`), sorted; Graphviz
 text itself carries memory addresses and cannot be compared. PNG and SVG need Graphviz's `dot`
 (Debian: graphviz); the structure files do not.
@@ -25,13 +26,16 @@ from tabletennis.scenario import Scenario
 DIAGRAMS = Path(__file__).resolve().parents[2] / "diagrams"
 
 
-def player_diagram(scenario: Scenario):
-    """The closed loop `tabletennis evaluate` runs (without its loggers), built and finalized."""
+def player_diagram(scenario: Scenario, player: str = "biomimetic"):
+    """The closed loop `tabletennis evaluate --player PLAYER` runs (without its loggers), built and
+    finalized (player: biomimetic or adaptive)."""
+    from tabletennis.players.adaptive import add_adaptive_player
     from tabletennis.players.biomimetic import add_biomimetic_player
     from tabletennis.world.world import World
 
+    add = {"biomimetic": add_biomimetic_player, "adaptive": add_adaptive_player}[player]
     world = World(scenario.world)
-    player = add_biomimetic_player(world.builder, world, scenario)
+    player = add(world.builder, world, scenario)
     world.finalize(player.waiting_posture)
     return world.diagram
 
@@ -60,7 +64,8 @@ def diagrams(scenario: Scenario | None = None) -> dict[str, object]:
     true_state = dataclasses.replace(scenario, perception=dataclasses.replace(
         scenario.perception, source=PerceptionSource.TRUE))
     return {"biomimetic_player": player_diagram(scenario),
-            "biomimetic_player_true_state": player_diagram(true_state)}
+            "biomimetic_player_true_state": player_diagram(true_state),
+            "adaptive_player": player_diagram(scenario, "adaptive")}
 
 
 def render(out: Path | None = None, *, pictures: bool = True) -> list[Path]:

@@ -13,7 +13,8 @@ def built():
     return diagrams()
 
 
-@pytest.mark.parametrize("name", ["biomimetic_player", "biomimetic_player_true_state"])
+@pytest.mark.parametrize("name", ["biomimetic_player", "biomimetic_player_true_state",
+                                  "adaptive_player"])
 def test_the_drawn_structure_is_the_structure_built_now(built, name):
     committed = (DIAGRAMS / f"{name}.structure.txt").read_text()
     assert committed == structure(built[name]), (
