@@ -35,7 +35,7 @@ from tabletennis.planning.clearance import BLADE_THICKNESS
 from tabletennis.planning.config import PlannerConfig
 from tabletennis.planning.hitting_point import HitSolution, solve_hit
 from tabletennis.planning.ik import HittingIK
-from tabletennis.planning.strategy import Target, UniformStrategy
+from tabletennis.planning.strategy import StrategyKind, Target, UniformStrategy
 from tabletennis.planning.strokes import STROKES, StrokeKind, stroke_for
 from tabletennis.world.models import ArmLimits
 
@@ -141,7 +141,8 @@ class HitPlanner:
         The scenario's ball model (the world's): the returns are solved with the world's physics.
     strategy : optional
         Anything with `choose(index, attempt) -> Target`; the uniform strategy of config.strategy
-        when None.
+        when None (a config whose strategy is the learned one needs it built and passed here:
+        players/strategy.py).
     """
 
     def __init__(self, config: PlannerConfig, *, model: BallModel, strategy=None):
@@ -152,6 +153,10 @@ class HitPlanner:
         self.config = config
         self.model = model
         self.ik = HittingIK(config.ik, scene=model.scene, clearance=config.clearance)
+        if strategy is None and config.strategy.kind is not StrategyKind.UNIFORM:
+            raise ConfigError(f"HitPlanner: planner.strategy.kind {config.strategy.kind.value!r} "
+                              f"is built outside planning (players.strategy.scenario_strategy) "
+                              f"and passed as strategy=")
         self.strategy = (strategy if strategy is not None
                          else UniformStrategy(config.strategy, scene=model.scene))
         self.plane = config.plane

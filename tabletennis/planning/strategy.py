@@ -7,10 +7,16 @@ Context state gets the same target for the same ball in every run, with no gener
 
     strategy = UniformStrategy(StrategyConfig(seed=7), scene=SceneConfig())
     target = strategy.choose(3)          # Target(p_WTarget=(x, y, z_table), z_net=...)
+
+`StrategyConfig.kind` selects the scenario's strategy: "uniform" (this module, the default) or
+"irl", the strategy learned by inverse RL from `StrategyConfig.reward` (a reward file). The learned
+one lives in tabletennis.strategy, which imports this module, so planning never builds it: the
+players build it (players/strategy.py) and hand it to the HitPlanner.
 """
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,9 +36,19 @@ class Target:
     z_net: float
 
 
+class StrategyKind(enum.Enum):
+    """Which strategy aims the returns."""
+
+    UNIFORM = "uniform"   # the thesis's uniform draws (section 2.3.3): UniformStrategy
+    IRL = "irl"           # the learned reward's best target (chapter 4): strategy.learned
+
+
 @dataclass(frozen=True)
 class StrategyConfig:
-    """Uniform target sets (thesis 2.3.3). Units: metres, world frame.
+    """Which strategy, and the uniform target sets (thesis 2.3.3). Units: metres, world frame.
+
+    kind: StrategyKind (module docstring); reward: the reward file (JSON) the "irl" strategy
+        maximises (tabletennis.strategy.learned's format), required with "irl" and only with it.
 
     targets_xy: candidate landing points (x, y) on the opponent's court (y in [-3.04, -1.67] for the
         default scene): three lanes (left, centre, right) at two depths, 0.3-0.4 m inside the lines.
@@ -44,9 +60,19 @@ class StrategyConfig:
     targets_xy: tuple[tuple[float, float], ...] = ((-0.4, -2.6), (0.0, -2.6), (0.4, -2.6),
                                                    (-0.4, -2.3), (0.0, -2.3), (0.4, -2.3))
     net_heights: tuple[float, ...] = (-0.63, -0.58, -0.53)
+    kind: StrategyKind = StrategyKind.UNIFORM
+    reward: str | None = None
 
     def __post_init__(self) -> None:
         require_nonnegative("StrategyConfig", seed=self.seed)
+        if not isinstance(self.kind, StrategyKind):
+            raise ConfigError(f"StrategyConfig.kind must be one of "
+                              f"{[k.value for k in StrategyKind]}, got {self.kind!r}")
+        if self.kind is StrategyKind.IRL and not self.reward:
+            raise ConfigError("StrategyConfig.reward: the irl strategy needs a reward file")
+        if self.kind is StrategyKind.UNIFORM and self.reward is not None:
+            raise ConfigError(f"StrategyConfig.reward: {self.reward!r} is only read by the irl "
+                              f"strategy (kind: irl)")
         if not self.targets_xy:
             raise ConfigError("StrategyConfig.targets_xy needs at least one target")
         if not self.net_heights:

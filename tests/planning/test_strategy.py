@@ -51,3 +51,26 @@ def test_fallback_attempts_are_fresh_reproducible_draws():
     assert all(np.array_equal(a, b) for a, b in zip(alt, [s.choose(k, 1).p_WTarget
                                                           for k in range(40)]))
     assert sum(not np.array_equal(a, b) for a, b in zip(first, alt)) > 20
+
+
+def test_the_strategy_kind_is_checked_and_the_learned_one_is_not_built_by_planning():
+    from tabletennis.planning.config import PlannerConfig
+    from tabletennis.planning.planner import HitPlanner
+    from tabletennis.planning.strategy import StrategyKind
+
+    from ..support import thesis_model
+
+    assert StrategyConfig().kind is StrategyKind.UNIFORM
+    with pytest.raises(ConfigError, match="reward"):
+        StrategyConfig(kind=StrategyKind.IRL)
+    with pytest.raises(ConfigError, match="reward"):
+        StrategyConfig(reward="r.json")                  # uniform reads no reward
+    with pytest.raises(ConfigError, match="kind"):
+        from_dict(StrategyConfig, {"kind": "greedy"})
+    irl = from_dict(StrategyConfig, {"kind": "irl", "reward": "r.json"})
+    assert irl.kind is StrategyKind.IRL and irl.reward == "r.json"
+    config = PlannerConfig(strategy=irl)
+    with pytest.raises(ConfigError, match="players.strategy"):
+        HitPlanner(config, model=thesis_model())        # planning cannot build the learned one
+    given = UniformStrategy(StrategyConfig(), scene=SceneConfig())
+    assert HitPlanner(config, model=thesis_model(), strategy=given).strategy is given
