@@ -19,6 +19,7 @@ from tabletennis.perception.pipeline import add_perception
 from tabletennis.planning.adaptive import AdaptiveStageMachine
 from tabletennis.planning.planner import HitPlanner
 from tabletennis.players.biomimetic import BiomimeticPlayer
+from tabletennis.players.strategy import scenario_strategy
 from tabletennis.scenario import Scenario
 
 
@@ -27,6 +28,8 @@ def add_adaptive_player(builder: DiagramBuilder, world, scenario: Scenario, *, s
     """Adds the adaptive player's blocks to `builder` (the world's, not yet finalized) and connects
     them; the handles have the biomimetic player's fields (its stage machine is adaptive)."""
     perception = add_perception(builder, world, scenario.perception, plane=None, path=True)
+    if strategy is None:
+        strategy = scenario_strategy(scenario)
     planner = HitPlanner(scenario.planner, model=world.ball_model, strategy=strategy)
     stage_machine = builder.AddSystem(AdaptiveStageMachine(
         planner, scenario.planner.stages, scenario.planner.adaptive, rest=rest))

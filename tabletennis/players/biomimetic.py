@@ -24,6 +24,7 @@ from tabletennis.control.controller import ArmController, add_arm_controller
 from tabletennis.perception.pipeline import Perception, add_perception
 from tabletennis.planning.planner import HitPlanner
 from tabletennis.planning.stage_machine import StageMachine
+from tabletennis.players.strategy import scenario_strategy
 from tabletennis.scenario import Scenario
 
 #: The prediction ports the stage machine reads, by name on both sides.
@@ -49,10 +50,13 @@ def add_biomimetic_player(builder: DiagramBuilder, world, scenario: Scenario, *,
                           strategy=None, rest=None) -> BiomimeticPlayer:
     """Adds the player's blocks to `builder` (the world's, not yet finalized) and connects them.
 
-    strategy: an object with `choose(index, attempt) -> Target` in place of the scenario's uniform
-    strategy (a learned one); rest: the waiting posture (the stage machine config's if None).
+    strategy: an object with `choose(index, attempt) -> Target` in place of the scenario's own
+    (players/strategy.py: uniform, or learned with planner.strategy.kind "irl"); rest: the waiting
+    posture (the stage machine config's if None).
     """
     perception = add_perception(builder, world, scenario.perception, plane=scenario.planner.plane)
+    if strategy is None:
+        strategy = scenario_strategy(scenario)
     planner = HitPlanner(scenario.planner, model=world.ball_model, strategy=strategy)
     stage_machine = builder.AddSystem(StageMachine(planner, scenario.planner.stages, rest=rest))
     stage_machine.set_name("stage_machine")

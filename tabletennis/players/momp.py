@@ -40,6 +40,7 @@ from tabletennis.primitives.learned_state import (LearnedState, initial_learned_
                                                   load_learned_state)
 from tabletennis.primitives.momp import MovementLibrary
 from tabletennis.primitives.momp_config import MetaParameters
+from tabletennis.players.strategy import scenario_strategy
 from tabletennis.scenario import Scenario
 
 #: The stage machine's outputs that drive the DmpSource, by the source's input names.
@@ -109,6 +110,8 @@ def add_momp_player(builder: DiagramBuilder, world, scenario: Scenario, *, strat
     cfg = scenario.momp
     library = library if library is not None else momp_library(scenario)
     learned = learned if learned is not None else momp_learned_state(scenario, library)
+    if strategy is None:
+        strategy = scenario_strategy(scenario)
     planner = HitPlanner(scenario.planner, model=world.ball_model, strategy=strategy)
     sm = builder.AddSystem(MompStageMachine(planner, library, scenario.planner.stages, cfg,
                                             scenario.planner.adaptive, rest=rest))
