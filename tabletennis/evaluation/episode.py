@@ -16,7 +16,10 @@ step), never from inside the player. Row fields (all SI, world frame):
 
     index, seed, result ("hit" | "missed" | "refused"), reason (refused), first_touch and landing
     ("opponent_court" | "own_court" | "net" | "out", hits), on_court, p_WLand, p_WTarget, z_net,
-    target_error_m (landed on the table), racket_ball_offset_m, hit_point_correction_m and
+    strategy_index (the strategy's draw index of the ball the hit was planned for), p_WOpponent and
+    v_WOpponent (the opponent's racket-hand (x, y) and velocity the learned strategy aimed against;
+    None with the uniform strategy, which ignores the opponent), target_error_m (landed on the
+    table), racket_ball_offset_m, hit_point_correction_m and
     hit_time_correction_s (how far the first plan's hitting point and time moved by the impact),
     t_hit_error_s (impact time minus the plan's), stages (the times [s after the launch] each stage
     began), max_joint_speed_ratio and max_joint_torque_ratio (largest |v| / v_max and |tau| / tau_max
@@ -216,6 +219,7 @@ class Session:
                "landing": outcome.landing.value if outcome.landing else None,
                "on_court": bool(outcome.on_court),
                "p_WLand": _list(outcome.p_WLand), "p_WTarget": None, "z_net": None,
+               "strategy_index": None, "p_WOpponent": None, "v_WOpponent": None,
                "target_error_m": None, "racket_ball_offset_m": None,
                "hit_point_correction_m": None, "hit_time_correction_s": None,
                "t_hit_error_s": None, "stages": stages,
@@ -237,6 +241,12 @@ class Session:
                 target = last[L["p_WTarget"]]
                 row["p_WTarget"] = _list(target)
                 row["z_net"] = round(float(last[L["z_net"]][0]), 6)
+                index = int(round(float(last[L["ball_index"]][0])))
+                row["strategy_index"] = index
+                opponent = getattr(self.player.planner.strategy, "opponent", None)
+                if opponent is not None:   # the learned strategy: whom it aimed against
+                    p_opp, v_opp = opponent(index)
+                    row["p_WOpponent"], row["v_WOpponent"] = _list(p_opp), _list(v_opp)
                 row["hit_point_correction_m"] = round(float(np.linalg.norm(
                     last[L["p_WHit"]] - first[L["p_WHit"]])), 6)
                 row["hit_time_correction_s"] = round(abs(float(
