@@ -4,6 +4,7 @@
                          [--scenario FILE.yaml] [--launcher random|fixed|oscillating|replay]
                          [--states FILE.json] [--area WxH] [--spin none|top|back|side]
                          [--spin-rate R] [--perception noisy|true] [--impacts event|compliant]
+                         [--strategy uniform|irl] [--reward FILE.json]
                          [--record FILE.html] [--record-serves LIST] [--save-trajectories]
                          [--plots | --no-plots]
     tabletennis play [--balls N] [--seed S] [--scenario FILE.yaml] [--host HOST] [--port PORT]
@@ -14,7 +15,10 @@
 finish), prints our figures beside the thesis's and writes DIR/summary.json, the plots (DIR/*.png) and,
 with --record, a self-contained Meshcat HTML replay of the chosen serves (default: the first three).
 The flags override the scenario's values; --seed replaces the scenario's seed (and the component seeds
-derived from it). Bad arguments exit with status 2 and a message naming the argument.
+derived from it). --strategy picks where the returns are aimed: uniform (the thesis's draws, the
+default) or irl, the target of highest learned reward against an opponent drawn per ball, from the
+reward file --reward (python -m tabletennis.strategy learn writes one); every command that takes the
+scenario flags takes these. Bad arguments exit with status 2 and a message naming the argument.
 """
 
 from __future__ import annotations
@@ -29,8 +33,9 @@ from pathlib import Path
 from tabletennis.ball.spin import SpinKind
 from tabletennis.cli_momp import (add_momp_commands, apply_momp_flags, learn, momp_flags,
                                   record_demos)
-from tabletennis.errors import ConfigError, TableTennisError
+from tabletennis.errors import ConfigError, DataFormatError, TableTennisError
 from tabletennis.perception.config import PerceptionSource
+from tabletennis.planning.strategy import StrategyKind
 from tabletennis.scenario import Scenario, load_scenario
 from tabletennis.world.config import ImpactMode
 from tabletennis.world.launcher import ServeMode
@@ -154,6 +159,12 @@ def _scenario_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--spin-rate", type=_rate, default=None, metavar="R", help="rad/s")
     p.add_argument("--perception", choices=_values(PerceptionSource), default=None)
     p.add_argument("--impacts", choices=_values(ImpactMode), default=None)
+    p.add_argument("--strategy", choices=_values(StrategyKind), default=None,
+                   help="where the returns are aimed: uniform (thesis 2.3.3, the default) or irl "
+                        "(the learned reward of --reward)")
+    p.add_argument("--reward", type=Path, default=None, metavar="FILE.json",
+                   help="the reward file the irl strategy maximises (python -m "
+                        "tabletennis.strategy learn)")
 
 
 def scenario_from_args(args, parser: argparse.ArgumentParser) -> Scenario:
@@ -199,12 +210,43 @@ def scenario_from_args(args, parser: argparse.ArgumentParser) -> Scenario:
                                        perception=perception)
         if args.seed is not None:
             scenario = scenario.with_seed(args.seed)
+        scenario = _apply_strategy(args, scenario, parser)
         scenario = apply_momp_flags(args, scenario, parser)
     except ConfigError as e:
         flag = next((f for f in ("--area", "--spin-rate", "--spin", "--states")
                      if f.lstrip("-").replace("-", "_") in str(e)), "the flags")
         parser.error(f"argument {flag}: {e}")
     return scenario
+
+
+def _apply_strategy(args, scenario: Scenario, parser) -> Scenario:
+    """The scenario with --strategy / --reward applied; exits 2 naming --reward (or --scenario, when
+    the file named the reward) if the irl strategy has no readable reward file."""
+    from tabletennis.strategy.learned import load_reward
+
+    cfg = scenario.planner.strategy
+    kind = StrategyKind(args.strategy) if args.strategy is not None else cfg.kind
+    reward = cfg.reward
+    if kind is StrategyKind.UNIFORM:
+        if args.reward is not None:
+            parser.error("argument --reward: only the irl strategy reads a reward file "
+                         "(add --strategy irl)")
+        reward = None
+    elif args.reward is not None:
+        reward = str(args.reward.resolve())
+    elif reward is None:
+        parser.error("argument --reward: --strategy irl needs the reward file it maximises "
+                     "(--reward FILE.json, e.g. from python -m tabletennis.strategy learn)")
+    if kind is StrategyKind.IRL:
+        try:
+            load_reward(reward)
+        except DataFormatError as e:
+            parser.error(f"argument {'--reward' if args.reward is not None else '--scenario'}: {e}")
+    if kind is cfg.kind and reward == cfg.reward:
+        return scenario
+    strategy = dataclasses.replace(cfg, kind=kind, reward=reward)
+    return dataclasses.replace(scenario, planner=dataclasses.replace(scenario.planner,
+                                                                     strategy=strategy))
 
 
 # Commands ------------------------------------------------------------------------------------------
@@ -285,6 +327,8 @@ def play(args, parser) -> int:
         row = session.run(k)
         print(f"serve {k}: {row['result']}"
               + (f", landed {row['landing']}" if row["result"] == "hit" else "")
+              + (f", aimed at {row['p_WTarget'][:2]} against the opponent at "
+                 f"{row['p_WOpponent']}" if row.get("p_WOpponent") else "")
               + (f" ({row['reason']})" if row.get("reason") else ""), flush=True)
     return 0
 
