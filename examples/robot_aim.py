@@ -1,5 +1,5 @@
-"""Where the robot aims and where its returns land: the uniform strategy beside the learned (IRL) one,
-from real `tabletennis evaluate` runs.
+"""Where the robot aims and where its returns land: the uniform strategy beside the learned (IRL)
+one, from real `tabletennis evaluate` runs.
 
     python examples/robot_aim.py [--reward data/reward_mms_quick.json] [--balls 40] [--seed 0]
                                  [--player adaptive] [--perception true] [--work out/robot_aim]
@@ -13,15 +13,15 @@ Runs (or resumes: the batches are resumable) two evaluations with the same serve
 and draws, from their serves.jsonl rows: the targets the robot was planned to hit (squares, area =
 how often), the landing points of its returns (dots: on the opponent's court; red: off it) joined to
 their targets, and, for the learned strategy, the opponent's racket hand it aimed against (crosses
-coloured by x). Both runs draw the same opponent for the same serve (its draw depends only on the
-scenario's seed and the ball's draw index), so the uniform run's distance to the opponent is measured
-against the opponent the learned strategy saw on that serve, which the uniform one ignores. Right: the
-lateral distance between the landing point and the opponent's hand, per returned ball, and each
-return's landing error (landing point minus target).
+coloured by x). Both runs draw the same opponent for the same serve (its draw depends only on
+the scenario's seed and the ball's draw index), so the uniform run's distance to the opponent is
+measured against the opponent the learned strategy saw on that serve, which the uniform one
+ignores. Right: the lateral distance between the landing point and the opponent's hand, per
+returned ball, and each return's landing error (landing point minus target).
 
 The reward file data/reward_mms_quick.json is the smallest documented one:
-`python -m tabletennis.strategy learn --quick --seed 0 --out data/reward_mms_quick.json` (MMS, H = 3,
-from a one-set-per-game simulated study with the thesis's expert planted).
+`python -m tabletennis.strategy learn --quick --seed 0 --out data/reward_mms_quick.json`
+(MMS, H = 3, from a one-set-per-game simulated study with the thesis's expert planted).
 """
 
 from __future__ import annotations
@@ -90,8 +90,9 @@ def _figures(rows: list[dict], opponent) -> dict:
 
 def _court(ax, scene: SceneConfig) -> None:
     w = 0.5 * scene.table_width
-    ax.add_patch(plt.Rectangle((-w, scene.y_opponent_end), 2 * w, scene.y_net - scene.y_opponent_end,
-                               facecolor="#1f5f3f", edgecolor="white", lw=2, zorder=0))
+    depth = scene.y_net - scene.y_opponent_end
+    ax.add_patch(plt.Rectangle((-w, scene.y_opponent_end), 2 * w, depth, facecolor="#1f5f3f",
+                               edgecolor="white", lw=2, zorder=0))
     ax.plot([0, 0], [scene.y_opponent_end, scene.y_net], color="white", lw=0.8, zorder=1)
     ax.plot([-w - 0.15, w + 0.15], [scene.y_net, scene.y_net], color="k", lw=3, zorder=1)
     ax.set_xlim(-1.0, 1.0)
@@ -126,8 +127,8 @@ def _panel(ax, rows, opponent, scene, title, figures, *, show_opponent: bool) ->
         ax.scatter(off[:, 0], off[:, 1], s=20, color="#d03030", zorder=4, label="off the court")
     f = figures
     ax.set_title(f"{title}\n{f['serves']} serves: {f['on_court_rate']:.0%} returned, "
-                 f"{f['refused_rate']:.0%} refused; landing error {100 * f['mean_landing_error_m']:.1f}"
-                 f" cm", fontsize=10)
+                 f"{f['refused_rate']:.0%} refused; landing error "
+                 f"{100 * f['mean_landing_error_m']:.1f} cm", fontsize=10)
     ax.legend(loc="lower right", fontsize=7, framealpha=0.8)
 
 
@@ -161,7 +162,8 @@ def make_figure(runs: dict, out: Path) -> dict:
         d = np.array([np.subtract(r["p_WLand"][:2], r["p_WTarget"][:2]) for r in rows[name]
                       if r["result"] == "hit" and r["on_court"] and r["p_WTarget"]]).reshape(-1, 2)
         ax.scatter(100 * d[:, 0], 100 * d[:, 1], color=color, marker=marker, s=18, alpha=0.75,
-                   label=f"{name}: mean |error| {100 * figures[name]['mean_landing_error_m']:.1f} cm")
+                   label=f"{name}: mean |error| "
+                         f"{100 * figures[name]['mean_landing_error_m']:.1f} cm")
     ax.axhline(0, color="0.6", lw=0.6)
     ax.axvline(0, color="0.6", lw=0.6)
     ax.set_aspect("equal", adjustable="datalim")
