@@ -247,17 +247,36 @@ def test_racket_centre_matches_mpi_kinematics_at_ready_postures(arm_only):
         np.testing.assert_allclose(p, p_expected, atol=0.01, err_msg=name)
 
 
-def test_velocity_limits_admit_the_thesis_racket_speed(arm_only):
-    """The thesis's arm reached 6.5 m/s (section 2.4.1): the joint-speed box must allow it towards
-    the opponent (-y) at MPI's default ready posture."""
-    plant, arm, context = arm_only
-    plant.SetPositions(context, MPI_POSTURES["right"][0])
+def _pure_speed_capacity(plant, arm, context, q, u) -> float:
+    """The largest racket-centre speed s along the unit vector u that joint speeds inside the
+    model's box give exactly (J qd = s u, |qd| <= v_max): a linear program."""
+    from scipy.optimize import linprog
+
+    plant.SetPositions(context, q)
     J = plant.CalcJacobianTranslationalVelocity(
         context, JacobianWrtVariable.kV, arm.racket_frame, np.zeros(3), plant.world_frame(),
         plant.world_frame())
+    v = models.arm_velocity_limits(plant, arm.wam)
+    # variables [qd (7), s]: maximise s subject to J qd - s u = 0 and the box.
+    res = linprog(np.r_[np.zeros(7), -1.0], A_eq=np.c_[J, -u], b_eq=np.zeros(3),
+                  bounds=[(-vk, vk) for vk in v] + [(0.0, None)], method="highs")
+    assert res.status == 0, res.message
+    return float(res.x[-1])
+
+
+def test_velocity_limits_admit_the_thesis_racket_speed(arm_only):
+    """The thesis's arm reached 6.5 m/s (section 2.4.1): the joint-speed box allows it straight
+    towards the opponent (-y) at our waiting posture READY (10.0 m/s), though not at MPI's default
+    ready posture (3.2 m/s: adding every joint's best -y share there, 9.2 m/s, counts a velocity
+    that is also sideways)."""
+    from tabletennis.planning.strokes import READY
+
+    plant, arm, context = arm_only
     u = np.array([0.0, -1.0, 0.0])
-    best = np.abs(u @ J) @ models.arm_velocity_limits(plant, arm.wam)
-    assert best > 6.5, best
+    ready = _pure_speed_capacity(plant, arm, context, READY, u)
+    mpi = _pure_speed_capacity(plant, arm, context, MPI_POSTURES["right"][0], u)
+    assert ready > 6.5 and abs(ready - 10.0) < 0.1, ready
+    assert abs(mpi - 3.2) < 0.1, mpi
 
 
 def test_effort_limits_hold_the_arm_at_ready_postures(arm_only):
