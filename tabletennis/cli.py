@@ -7,7 +7,8 @@
                          [--strategy uniform|irl] [--reward FILE.json]
                          [--record FILE.html] [--record-serves LIST] [--save-trajectories]
                          [--plots | --no-plots]
-    tabletennis play [--balls N] [--seed S] [--scenario FILE.yaml] [--host HOST] [--port PORT]
+    tabletennis play [--player biomimetic|adaptive] [--balls N] [--seed S] [--scenario FILE.yaml]
+                     [--host HOST] [--port PORT] [--rate R]
     tabletennis render-diagrams [--out DIR]
     tabletennis record-demos ..., tabletennis learn ... (the learned player: cli_momp.py)
 
@@ -26,6 +27,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -64,6 +66,16 @@ def _seed(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
     if value < 0:
         raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
+    return value
+
+
+def _nonnegative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
+    if not (math.isfinite(value) and value >= 0.0):
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
     return value
 
 
@@ -132,13 +144,15 @@ def build_parser() -> argparse.ArgumentParser:
     momp_flags(ev, _existing_file)
 
     pl = sub.add_parser("play", help="a few serves in the live Meshcat viewer, at real time")
+    pl.add_argument("--player", choices=[p for p in PLAYERS if p != "momp"], default="adaptive")
     pl.add_argument("--balls", type=_positive_int, default=5)
     pl.add_argument("--seed", type=_seed, default=None)
     _scenario_flags(pl)
     pl.add_argument("--host", default="127.0.0.1",
                     help="the address the viewer listens on (default: loopback only)")
     pl.add_argument("--port", type=_positive_int, default=None)
-    pl.add_argument("--rate", type=float, default=1.0, help="target real-time rate (1)")
+    pl.add_argument("--rate", type=_nonnegative_float, default=1.0,
+                    help="target real-time rate (1; 0: as fast as it runs)")
 
     add_momp_commands(sub, scenario_flags=_scenario_flags, positive_int=_positive_int, seed=_seed,
                       existing_file=_existing_file)
@@ -321,7 +335,7 @@ def play(args, parser) -> int:
         params.port = args.port
     meshcat = Meshcat(params)
     print(f"viewer: {meshcat.web_url()}", flush=True)
-    session = Session(scenario, meshcat=meshcat)
+    session = Session(scenario, player=args.player, meshcat=meshcat)
     session.world.simulator.set_target_realtime_rate(args.rate)
     for k in range(args.balls):
         row = session.run(k)

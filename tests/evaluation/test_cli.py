@@ -36,6 +36,9 @@ STATES = Path(__file__).resolve().parents[2] / "tests" / "world" / "data"
     (["evaluate", "--out", "x", "--launcher", "replay"], "--launcher"),
     (["evaluate", "--out", "x", "--record-serves", "1,a"], "--record-serves"),
     (["evaluate"], "--out"),
+    (["play", "--player", "momp"], "--player"),
+    (["play", "--rate", "-1"], "--rate"),
+    (["play", "--balls", "0"], "--balls"),
     (["fly"], "COMMAND"),
 ])
 def test_bad_arguments_exit_2_and_name_the_argument(argv, named, capsys):
@@ -43,6 +46,17 @@ def test_bad_arguments_exit_2_and_name_the_argument(argv, named, capsys):
         main(argv)
     assert e.value.code == 2
     assert named in capsys.readouterr().err
+
+
+def test_play_serves_in_the_live_viewer_with_the_batch_outcome(tmp_path, capsys):
+    # `play` (the live viewer, here as fast as it runs) gives serve 0 the outcome a batch gives it.
+    assert main(["play", "--balls", "1", "--rate", "0", "--perception", "true", "--seed", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "viewer: http://127.0.0.1" in out
+    assert main(["evaluate", "--player", "adaptive", "--balls", "1", "--perception", "true",
+                 "--seed", "0", "--out", str(tmp_path / "run"), "--no-plots"]) == 0
+    row = json.loads((tmp_path / "run" / "serves.jsonl").read_text().splitlines()[0])
+    assert f"serve 0: {row['result']}" in out and row["result"] == "hit"
 
 
 def test_a_bad_scenario_file_is_named(tmp_path, capsys):
