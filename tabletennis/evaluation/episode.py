@@ -162,9 +162,17 @@ class Session:
         outcome = classify(world.impacts, t_launch, world.config.scene,
                            sm.refusals_output.Eval(smc), self._no_stroke())
         row = self._row(index, seeds.seed, serve, t_launch, outcome)
+        if outcome.result is Result.HIT and row["p_WTarget"] is None:
+            # The racket met the ball with no stroke planned for it (a refused ball bouncing off
+            # the arm at rest): physics, not the player's hit. Where it went stays in the row.
+            refused = [r for t, r in sm.refusals_output.Eval(smc) if t >= t_launch - 1e-9]
+            why = refused[0] if refused else (self._no_stroke() or "no stroke was planned")
+            row["result"] = Result.REFUSED.value
+            row["reason"] = f"{why} (then the ball met the racket with no stroke planned)"
+            row["on_court"] = False
         row["safety_stops"] = int(sm.plan(smc).safety_stops)
         row["audit"] = (audit_serve(serve, self.player.planner, self.player.waiting_posture)
-                        if cfg.audit and outcome.result is not Result.HIT else None)
+                        if cfg.audit and row["result"] != Result.HIT.value else None)
         crossing = predict_crossing(serve.launch, world.ball_model, self.scenario.planner.plane)
         row["serve"]["p_WHittingPlane"] = None if crossing is None else _list(crossing.p_WHit)
         row["sim_s"] = round(world.time, 6)

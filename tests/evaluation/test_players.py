@@ -51,3 +51,16 @@ def test_the_hit_rate_is_at_least_its_measured_floor(played):
     player, _, runs = played
     hits = sum(row["result"] == "hit" for row, _ in runs)
     assert hits >= FLOORS[player], [row["reason"] for row, _ in runs]
+
+
+def test_a_refused_ball_that_bounces_off_the_arm_at_rest_is_not_a_hit():
+    # Default scenario, serve 6: the thesis's player lets the ball go (its crossing needs more than
+    # the arm can do) and it then bounces off the racket at rest. The racket met it, but no stroke
+    # was planned for it: refused, with the player's reason, and not on court.
+    from tabletennis.evaluation.episode import Session
+    from tabletennis.scenario import Scenario
+
+    row = Session(Scenario(), player="biomimetic").run(6)
+    assert row["result"] == "refused" and not row["on_court"]
+    assert "then the ball met the racket with no stroke planned" in row["reason"]
+    assert row["first_touch"] is not None and row["p_WTarget"] is None
