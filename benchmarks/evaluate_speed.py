@@ -12,7 +12,7 @@ a two-worker batch (evaluation/batch.py) from its start, the workers' start-up i
 time (cProfile over the same episodes; the profiler's own overhead is spread over the Python parts):
 `share_world` (the plant's step and the event engine: Drake's AdvanceTo and tabletennis.world /
 tabletennis.ball), `share_perception`, `share_stage_machine` (the stage machine and the planner it
-calls), `share_controller` (the inverse-dynamics controller, C++ inside the plant's step: its torque
+calls; `share_adaptive_stage_machine` for the adaptive player's), `share_controller` (the inverse-dynamics controller, C++ inside the plant's step: its torque
 evaluated alone, times one evaluation per plant step), `share_launcher` (solving each serve), and for
 the learned player `share_momp` (its stage machine, with the planner and the mixture's checks it
 calls) and `share_dmp_source` (the DmpSource's updates).
@@ -42,6 +42,8 @@ _ENTRIES = {
     "stage_machine": ("planning/stage_machine.py", {"_update", "_initialize", "_calc_desired_state",
                                                     "_calc_desired_acceleration", "_calc_stage",
                                                     "_calc_planned_hit", "_calc_refusals"}),
+    # The adaptive player's stage machine overrides the update (and calls the planner from it).
+    "adaptive_stage_machine": ("planning/adaptive.py", {"_update"}),
     "momp": ("planning/momp.py", {"_update", "_initialize"}),
     "dmp_source": ("primitives/dmp_source.py", {"_update"}),
     "perception": ("perception/", {"_update", "calc", "_calc_p", "_calc_t", "_calc_valid",
