@@ -212,15 +212,15 @@ class StageMachine(LeafSystem):
                     return stage, plan
                 # Awaiting -> Preparation: to the stroke's backswing by the hitting stage's start.
                 stroke = stroke_for(p_hit)
-                backswing, q_early = stroke.backswing, None
+                backswings, q_early = [stroke.backswing], None
                 if c.adapt_lateral:
                     early = self.planner.plan(t_hit, p_hit, v_hit, plan.ball_index + 1,
                                               stroke=stroke.kind)
                     if isinstance(early, PlannedHit):
-                        backswing = self._backswing(stroke, early)
+                        backswings.insert(0, self._backswing(stroke, early))
                         q_early = early.q_hit
                 t_end = max(t_hit - c.hitting_duration_max, t + 0.5 * c.preparation_duration)
-                seg, why = self._fit_rest(t, q, qd, qdd, backswing, t_end - t)
+                seg, why = self._clear_backswing(t, q, qd, qdd, backswings, t_end - t)
                 if why:
                     return Stage.AWAITING, self._refuse(t, replace(plan, ball_index=plan.ball_index
                                                                    + 1), t_hit,
@@ -308,10 +308,22 @@ class StageMachine(LeafSystem):
             return replace(plan, adapted=(t, prediction, q_last))
         backswing = self._backswing(stroke, early)
         t_end = max(t_hit - c.hitting_duration_max, t + c.period)
-        seg, why = self._fit_rest(t, q, qd, qdd, backswing, t_end - t)
+        seg, why = self._clear_backswing(t, q, qd, qdd, [backswing], t_end - t)
         if why:
             return replace(plan, adapted=(t, prediction, q_last))
         return replace(plan, segment=seg, adapted=(t, prediction, early.q_hit), stroke=stroke.kind)
+
+    def _clear_backswing(self, t, q, qd, qdd, backswings, duration) -> tuple[Segment, str]:
+        """The first of `backswings` reached within the limits in `duration` with the arm and the
+        blade clear of the table and the blade of the links all the way (the backswing is checked
+        before it runs like every other segment), or (the last tried, why none is)."""
+        seg, why = None, "no backswing"
+        for backswing in backswings:
+            seg, why = self._fit_rest(t, q, qd, qdd, backswing, duration)
+            why = why or self.clearance.segment_violation(seg)
+            if not why:
+                return seg, ""
+        return seg, why
 
     def _follow_through(self, t0: float, q1, qd1) -> tuple[Segment, str]:
         """(segment, '' or why it is not feasible): after the hit, on along the hitting velocity
@@ -429,8 +441,9 @@ class StageMachine(LeafSystem):
     def _rest_motion(self, t0: float, q, qd, qdd, goal, nominal: float):
         """The quickest feasible motion from (q, qd, qdd) at t0 to `goal` at rest (`_fit_rest`) that
         keeps the arm and the blade clear of the table (planning/clearance.py): the direct quintic,
-        else by way of a posture with the blade lifted (ClearanceConfig.rise, then twice that). If
-        none is clear, the direct one (the safety stop, `guard`, still watches it)."""
+        else by way of a posture with the blade lifted (ClearanceConfig.rise, then twice that), else
+        a stop where the arm is. If none is clear, the direct one (the safety stop, `guard`, still
+        watches it)."""
         direct, why = self._fit_rest(t0, q, qd, qdd, goal, nominal)
         if why or not self.clearance.segment_violation(direct):
             return direct
@@ -443,6 +456,12 @@ class StageMachine(LeafSystem):
             down, why_down = self._fit_rest(up.t1, via, 0.0, 0.0, goal, nominal)
             if not why_down and not self.clearance.segment_violation(down):
                 return Segments((up, down))
+        # Nothing clear: come to rest where the arm is (0.1 s on along its motion) rather than
+        # sweep it through the table or the blade through a link; the next plan starts there.
+        hold = np.clip(q + 0.05 * np.asarray(qd), self.limits.q_lo, self.limits.q_hi)
+        stop, why_stop = self._fit_rest(t0, q, qd, qdd, hold, self.config.period)
+        if not why_stop and not self.clearance.segment_violation(stop):
+            return stop
         return direct
 
     def guard(self, t: float, stage: Stage, plan: Plan) -> tuple[Stage, Plan]:
