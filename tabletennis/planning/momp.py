@@ -56,7 +56,6 @@ from tabletennis.planning.config import AdaptiveConfig, StageMachineConfig
 from tabletennis.planning.momp_meta import MetaParameterChooser, TrialRecord
 from tabletennis.planning.planner import PlannedHit, Refusal
 from tabletennis.planning.stage_machine import Plan, Stage, StageMachine
-from tabletennis.planning.strokes import READY
 from tabletennis.primitives.integration import change_goal, initial_state, rollout
 from tabletennis.primitives.momp import MovementLibrary, SampledMotion
 from tabletennis.primitives.momp_config import MompConfig, StartPosture
@@ -97,7 +96,7 @@ class MompStageMachine(StageMachine):
     """The learned player's stages (module docstring)."""
 
     def __init__(self, planner, library: MovementLibrary, config: StageMachineConfig,
-                 momp: MompConfig, adaptive: AdaptiveConfig | None = None, rest=READY):
+                 momp: MompConfig, adaptive: AdaptiveConfig | None = None, rest=None):
         super().__init__(planner, config, rest=rest)
         if not isinstance(momp, MompConfig):
             raise ConfigError(f"MompStageMachine needs a MompConfig, got {momp!r}")
@@ -109,7 +108,7 @@ class MompStageMachine(StageMachine):
                               f"stage machine's period ({config.period} s)")
         self.momp, self.library, self.h = momp, library, momp.dmp_time_step
         self.chooser = MetaParameterChooser(planner, config, adaptive or AdaptiveConfig(), momp,
-                                            rest=rest)
+                                            rest=self.rest)
         L, S = library.size, library.states.shape[1]
         self._default_augmented = library.states.mean(axis=0)
         self.mixture_weights_input = self.DeclareVectorInputPort("mixture_weights", L)

@@ -33,7 +33,7 @@ from tabletennis.errors import ConfigError
 from tabletennis.planning.adaptive import AdaptiveStageMachine
 from tabletennis.planning.config import AdaptiveConfig, StageMachineConfig
 from tabletennis.planning.planner import PlannedHit, Refusal, first_acceptable
-from tabletennis.planning.strokes import READY, stroke_for
+from tabletennis.planning.strokes import stroke_for
 from tabletennis.primitives.momp_config import HittingPoint, MetaParameters, MompConfig
 
 
@@ -65,7 +65,7 @@ class MetaParameterChooser:
     adaptive player's search; no state)."""
 
     def __init__(self, planner, config: StageMachineConfig, adaptive: AdaptiveConfig,
-                 momp: MompConfig, rest=READY):
+                 momp: MompConfig, rest=None):
         self.planner, self.momp = planner, momp
         self.limits = planner.limits
         self.search = None

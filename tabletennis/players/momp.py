@@ -31,7 +31,6 @@ from tabletennis.errors import ConfigError
 from tabletennis.perception.pipeline import Perception, add_perception
 from tabletennis.planning.momp import MompStageMachine
 from tabletennis.planning.planner import HitPlanner
-from tabletennis.planning.strokes import READY
 from tabletennis.players.biomimetic import PREDICTION_PORTS
 from tabletennis.primitives.demonstrations import load_movement_library
 from tabletennis.primitives.dmp_source import DmpSource
@@ -102,7 +101,7 @@ def momp_learned_state(scenario: Scenario, library: MovementLibrary) -> LearnedS
 
 
 def add_momp_player(builder: DiagramBuilder, world, scenario: Scenario, *, strategy=None,
-                    rest=READY, library: MovementLibrary | None = None,
+                    rest=None, library: MovementLibrary | None = None,
                     learned: LearnedState | None = None) -> MompPlayer:
     """Adds the learned player's blocks to `builder` (the world's, not yet finalized) and connects
     them (module docstring)."""

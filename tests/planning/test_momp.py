@@ -15,8 +15,8 @@ from tabletennis.control.switch import ReferenceSwitch
 from tabletennis.planning.momp import MompStageMachine
 from tabletennis.planning.oracle import predict_crossing
 from tabletennis.planning.planner import HitPlanner
-from tabletennis.planning.stage_machine import Stage
-from tabletennis.planning.strokes import READY
+from tabletennis.planning.stage_machine import Stage, StageMachine
+from tabletennis.planning.strokes import READY, WAITING_POSTURES
 from tabletennis.players.momp import DMP_PORTS
 from tabletennis.primitives.demonstrations import library_from_demonstrations
 from tabletennis.primitives.dmp_source import DmpSource
@@ -31,7 +31,11 @@ H = 0.002
 
 @pytest.fixture(scope="module")
 def setup():
+    # Waiting at READY (the demonstrations' start: the stroke of this serve from CENTRAL needs J1
+    # beyond its speed limit in the time left, and would be refused).
     scenario = chapter3(hitting_point=HittingPoint.PLANE).with_seed(5)
+    scenario = dataclasses.replace(scenario, planner=dataclasses.replace(
+        scenario.planner, stages=dataclasses.replace(scenario.planner.stages, waiting="ready")))
     demos = scripted_demonstrations(scenario, range(8))
     library = MovementLibrary.from_entries(library_from_demonstrations(demos))
     model = BallModel.from_world(scenario.world)
@@ -129,4 +133,15 @@ def test_a_mixture_whose_stroke_leaves_the_limits_is_refused_with_its_reason(set
     assert "the mixture's stroke" in trial.reason
     refusals = sm.refusals_output.Eval(smc)
     assert len(refusals) == 1 and "the mixture's stroke" in refusals[0][1]
-    np.testing.assert_allclose(data["ref"][1][:7, -1], READY, atol=1e-9)   # it stayed at rest
+    np.testing.assert_allclose(data["ref"][1][:7, -1], sm.rest, atol=1e-9)   # it stayed at rest
+
+
+def test_the_learned_player_waits_where_the_analytical_players_wait(setup):
+    # Their strokes, the demonstrations, start there: waiting elsewhere (READY, 0.65 rad away at
+    # J5, J6) cost every mixture a 0.5 s preparation to the demonstrated start, and the stroke the
+    # time (section 3.3.3's untrained mixture returned 10 % instead of 90 % of 20 serves).
+    scenario, library, planner, _ = setup
+    stages = scenario.planner.stages
+    sm = MompStageMachine(planner, library, stages, scenario.momp)
+    np.testing.assert_array_equal(sm.rest, WAITING_POSTURES[stages.waiting])
+    np.testing.assert_array_equal(sm.rest, StageMachine(planner, stages).rest)
