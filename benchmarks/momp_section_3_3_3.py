@@ -2,7 +2,7 @@
 player's strokes, its single primitives, the untrained mixture, and the mixture after online learning.
 
     .venv/bin/python benchmarks/momp_section_3_3_3.py [--quick] [--out DIR] [--library FILE]
-                                                      [--demos-player biomimetic|adaptive]
+                                                      [--demos-player adaptive|biomimetic]
                                                       [--trials N] [--seed S]
 
 The setup is the thesis's (section 3.3.3, scenarios/thesis_chapter3.yaml): serves spread evenly over
@@ -10,8 +10,12 @@ the 1.1 m x 0.3 m area, no air drag, the player given the ball's true state, the
 of the opponent's court. Steps (each resumable in DIR, default out/momp_3_3_3):
 
   1. the movement library: `primitives` (300) hitting primitives from the strokes with which the
-     analytical player (`--demos-player`, the biomimetic one by default) returned serves within the
-     arm's limits (evaluation/demos.py; the serves drawn with the scenario's seed + 1000, so that no
+     analytical player (`--demos-player`) returned serves within the arm's limits. The thesis
+     sampled "successful strokes of the analytical robot table tennis player" (its biomimetic
+     one); on this setup our adaptive player returns ~100 % of the serves at 0.35 s a serve, the
+     biomimetic one ~65 % at 2.3 s (20 serves each), a tenth of the demonstrations a second, so
+     the adaptive player is the default demonstrator and the biomimetic one the thesis's option
+     (evaluation/demos.py; the serves drawn with the scenario's seed + 1000, so that no
      demonstrated serve is played again below), or the library `--library` names;
   2. single primitives: `singles` primitives drawn at random, each playing `single_balls`
      evaluation serves alone;
@@ -44,6 +48,8 @@ from tabletennis.primitives.library import save_library
 from tabletennis.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
+#: The share of serves each demonstrator returns within the limits here (the first batch's size).
+RETURN_RATE = {"adaptive": 0.9, "biomimetic": 0.3}
 THESIS = {"single_min": 0.23, "single_max": 0.89, "success_before": 0.67, "success_after": 0.94,
           "pruned_fraction": 0.27, "pruned_mean_success": 0.30, "trials": 1000}
 
@@ -59,7 +65,7 @@ def build_library(scenario, out: Path, *, primitives: int, player: str, progress
     path = out / "library.npz"
     if path.is_file():
         return path
-    balls = max(10, math.ceil(primitives / 0.3))
+    balls = max(10, math.ceil(primitives / RETURN_RATE[player]))
     demos_scenario = scenario.with_seed(scenario.seed + 1000)
     while True:
         demos, rows = record_demonstrations(demos_scenario, balls=balls, work=out / "demos_serves",
@@ -104,15 +110,15 @@ def singles(learner: Learner, *, count: int, balls: int, seed: int, out: Path) -
 
 
 def run(*, quick: bool = False, out: Path | None = None, library: Path | None = None,
-        demos_player: str = "biomimetic", trials: int | None = None, seed: int = 0,
+        demos_player: str = "adaptive", trials: int | None = None, seed: int = 0,
         verbose: bool = True) -> dict:
     t0 = time.perf_counter()
     out = Path(out or ROOT / "out" / ("momp_3_3_3_quick" if quick else "momp_3_3_3"))
     out.mkdir(parents=True, exist_ok=True)
     say = (lambda m: print(m, flush=True)) if verbose else (lambda m: None)
-    n_prim, n_single, single_balls, eval_balls, window = ((20, 2, 4, 8, 8) if quick
+    n_prim, n_single, single_balls, eval_balls, window = ((16, 2, 4, 8, 8) if quick
                                                          else (300, 10, 50, 200, 100))
-    trials = trials or (24 if quick else 1000)
+    trials = trials or (16 if quick else 1000)
     scenario = chapter3_scenario(seed)
     lib_path = library or build_library(scenario, out, primitives=n_prim, player=demos_player,
                                         progress=say)
@@ -164,7 +170,8 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--library", type=Path, default=None,
                         help="a movement library (or demonstrations file) instead of recording one")
-    parser.add_argument("--demos-player", choices=("biomimetic", "adaptive"), default="biomimetic")
+    parser.add_argument("--demos-player", choices=("adaptive", "biomimetic"), default="adaptive",
+                        help="whose returns make the library (module docstring)")
     parser.add_argument("--trials", type=int, default=None)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()

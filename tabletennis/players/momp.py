@@ -104,7 +104,9 @@ def add_momp_player(builder: DiagramBuilder, world, scenario: Scenario, *, strat
                     rest=None, library: MovementLibrary | None = None,
                     learned: LearnedState | None = None) -> MompPlayer:
     """Adds the learned player's blocks to `builder` (the world's, not yet finalized) and connects
-    them (module docstring)."""
+    them (module docstring). rest: the waiting posture; None: the scenario's
+    (StageMachineConfig.waiting), where the analytical players wait and so where their strokes,
+    the demonstrations, start."""
     cfg = scenario.momp
     library = library if library is not None else momp_library(scenario)
     learned = learned if learned is not None else momp_learned_state(scenario, library)
