@@ -8,7 +8,8 @@ and returning motions, and its safety stop (`guard`) are StageMachine's. Per bal
 
   1. delta (the hitting joint state and time) and s~ (planning/momp_meta.py: the planner's hitting
      point on the plane or along the path, or a CrKR draw); s~ goes to the gating
-     (`augmented_state`).
+     (`augmented_state`). Along the path, a ball with no hitting point is tried again
+     `AdaptiveConfig.retry_period` later (MompConfig.retry), as the adaptive player does.
   2. One update later the gating's responsibilities c are back (`mixture_weights`): the mixture's
      start y_0 and duration T follow (primitives/momp.py). The preparation is the quickest feasible
      quintic to y_0 at rest (clear of the table, at least `MompConfig.min_preparation`); the stroke
@@ -107,7 +108,8 @@ class MompStageMachine(StageMachine):
             raise ConfigError(f"MompConfig.dmp_time_step ({momp.dmp_time_step} s) must equal the "
                               f"stage machine's period ({config.period} s)")
         self.momp, self.library, self.h = momp, library, momp.dmp_time_step
-        self.chooser = MetaParameterChooser(planner, config, adaptive or AdaptiveConfig(), momp,
+        self.adaptive = adaptive or AdaptiveConfig()
+        self.chooser = MetaParameterChooser(planner, config, self.adaptive, momp,
                                             rest=self.rest)
         L, S = library.size, library.states.shape[1]
         self._default_augmented = library.states.mean(axis=0)
@@ -180,7 +182,7 @@ class MompStageMachine(StageMachine):
         if stage is Stage.AWAITING:
             if plan.pending:
                 return self._start_preparation(t, plan, inputs)
-            if not self._fresh(plan, inputs):
+            if not self._fresh(t, plan, inputs):
                 return stage, replace(plan, reset=False)
             plan = replace(plan, ball_index=plan.ball_index + 1, reset=False)
             if not self.chooser.uses_path:
@@ -191,7 +193,7 @@ class MompStageMachine(StageMachine):
             chosen = self.chooser.first(t, plan.segment.at(t), inputs.prediction, inputs.path,
                                         plan.ball_index, crkr, seed)
             if isinstance(chosen, Refusal):
-                return stage, self._refuse_ball(t, plan, inputs, chosen.reason)
+                return stage, self._refuse_ball(t, plan, inputs, chosen.reason, retry=True)
             hit, trial = chosen
             return stage, replace(plan, pending=True, hit=hit, augmented=trial.augmented,
                                   trial=trial, replans=0, failed_replan=None, considered=None,
@@ -212,10 +214,11 @@ class MompStageMachine(StageMachine):
             return Stage.AWAITING, replace(rested, y0=None, augmented=None, t_go=math.inf)
         return stage, replace(plan, reset=False)
 
-    def _fresh(self, plan: MompPlan, inputs: Inputs) -> bool:
-        """Whether the inputs show a ball not refused yet."""
+    def _fresh(self, t, plan: MompPlan, inputs: Inputs) -> bool:
+        """Whether the inputs show a ball not refused yet, or one to try again (MompConfig.retry)."""
         if self.chooser.uses_path:
-            return inputs.path is not None and inputs.path.track_id != plan.refused_track
+            return inputs.path is not None and (inputs.path.track_id != plan.refused_track
+                                                or t >= plan.retry_after - _EPS)
         return (inputs.prediction is not None
                 and abs(inputs.prediction[0] - plan.refused_t_hit) > 0.05)
 
@@ -349,12 +352,14 @@ class MompStageMachine(StageMachine):
         return self._rest_motion(t0, q1, qd1, 0.0, self.clearance.lift(q1), ft)
 
     def _refuse_ball(self, t, plan: MompPlan, inputs: Inputs, reason: str,
-                     to_rest: bool = False) -> MompPlan:
-        """The ball let go; it is not tried again (its crossing time or its track is kept)."""
+                     to_rest: bool = False, retry: bool = False) -> MompPlan:
+        """The ball let go (its crossing time or its track is kept); not tried again unless
+        `retry` (no hitting point was found: MompConfig.retry, along the path only)."""
         t_hit = (inputs.prediction[0] if inputs.prediction is not None
                  else plan.hit.t_hit if plan.hit is not None else plan.refused_t_hit)
         track = inputs.path.track_id if inputs.path is not None else plan.refused_track
-        plan = replace(plan, refused_t_hit=t_hit, refused_track=track,
+        again = t + self.adaptive.retry_period if retry and self.momp.retry else math.inf
+        plan = replace(plan, refused_t_hit=t_hit, refused_track=track, retry_after=again,
                        refusals=plan.refusals + 1, pending=False, last_reason=f"refused: {reason}",
                        refused=(plan.refused + ((t, reason),))[-32:])
         if plan.trial is None or plan.trial.ball_index != plan.ball_index:

@@ -61,6 +61,10 @@ class MompConfig:
         moves the predicted hit by more than the stage machine's thresholds at nearly every 60 Hz
         frame, and each re-plan (a hit solve, an IK, the mixture's motion checked again) costs
         about 15 ms.
+    retry: with the hitting point chosen along the path, a ball for which no hitting point is found
+        is tried again on the first prediction `AdaptiveConfig.retry_period` later, as the adaptive
+        player does (an early prediction is the least certain; a ball whose mixture was refused is
+        not: the gating learns from it). False: let go at the first refusal (the earlier rule).
     crkr_output_scale: the exploration's standard deviations where CrKR knows nothing (Sigma = 1):
         hitting joint positions [rad], joint velocities [rad/s], the hitting time's offset [s]; the
         draw's spread shrinks near cheap trials (crkr.py).
@@ -78,6 +82,7 @@ class MompConfig:
     min_preparation: float = 0.1
     follow_through: float = 0.12
     replan_interval: float = 0.03
+    retry: bool = True
 
     def __post_init__(self) -> None:
         require_positive("MompConfig", dmp_time_step=self.dmp_time_step,

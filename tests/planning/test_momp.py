@@ -145,3 +145,28 @@ def test_the_learned_player_waits_where_the_analytical_players_wait(setup):
     sm = MompStageMachine(planner, library, stages, scenario.momp)
     np.testing.assert_array_equal(sm.rest, WAITING_POSTURES[stages.waiting])
     np.testing.assert_array_equal(sm.rest, StageMachine(planner, stages).rest)
+
+
+@pytest.mark.parametrize("retry", [True, False])
+def test_a_ball_with_no_hitting_point_along_the_path_is_tried_again_later(setup, retry):
+    # As the adaptive player: an early (noisy) prediction is the least certain. A ball whose
+    # mixture was refused is let go (the gating learns from it); retry=False lets every one go.
+    from types import SimpleNamespace
+
+    from tabletennis.planning.momp import Inputs, MompPlan
+    from tabletennis.quintic import Segment
+
+    scenario, library, planner, _ = setup
+    momp = dataclasses.replace(scenario.momp, hitting_point=HittingPoint.PATH, retry=retry)
+    sm = MompStageMachine(planner, library, scenario.planner.stages, momp,
+                          scenario.planner.adaptive)
+    inputs = Inputs(None, SimpleNamespace(track_id=3), None)
+    plan = MompPlan(Segment.hold(0.0, sm.rest))
+    refused = sm._refuse_ball(1.0, plan, inputs, "no feasible hit along the path", retry=True)
+    period = scenario.planner.adaptive.retry_period
+    assert refused.refused_track == 3
+    assert not sm._fresh(1.0 + 0.5 * period, refused, inputs)
+    assert sm._fresh(1.0 + period, refused, inputs) is retry
+    let_go = sm._refuse_ball(1.0, plan, inputs, "the mixture's stroke: ...", to_rest=True)
+    assert not sm._fresh(10.0, let_go, inputs)
+    assert sm._fresh(10.0, let_go, Inputs(None, SimpleNamespace(track_id=4), None))
