@@ -68,7 +68,10 @@ def _last_json_line(name: str, tmp_path: Path) -> dict:
 
 
 def _lookup(data: dict, key: str):
-    """data[a][b]... for key "a.b..." (no key of ours holds a dot)."""
+    """data[key] if there is one (first_trial_running_rate_holds_0.94 holds a dot), else
+    data[a][b]... for key "a.b..."."""
+    if isinstance(data, dict) and key in data:
+        return data[key]
     for part in key.split("."):
         assert isinstance(data, dict) and part in data, f"missing {key!r}"
         data = data[part]
