@@ -35,7 +35,7 @@ EXPECTED = {
                      "seconds", "MMS.sign_agreement", "MMS.rank_correlation", "MMS.expert_rank"),
     "momp_section_3_3_3": ("library_size", "single_min", "single_max", "success_before",
                            "success_after", "pruned_fraction", "pruned_mean_success", "trials",
-                           "seconds"),
+                           "first_trial_running_rate_holds_0.94", "seconds"),
     "perception_latency": ("ekf_us", "predictor_us", "ekf_us_median", "predictor_us_median",
                            "frames", "serves"),
     "planner_latency": ("vhp_ms", "vhp_p90_ms", "ik_median_ms", "ik_p90_ms", "ik_cold_median_ms",
