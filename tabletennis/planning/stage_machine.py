@@ -442,10 +442,10 @@ class StageMachine(LeafSystem):
         """The quickest feasible motion from (q, qd, qdd) at t0 to `goal` at rest (`_fit_rest`) that
         keeps the arm and the blade clear of the table (planning/clearance.py): the direct quintic,
         else by way of a posture with the blade lifted (ClearanceConfig.rise, then twice that), else
-        a stop where the arm is. If none is clear, the direct one (the safety stop, `guard`, still
-        watches it)."""
+        a stop where the arm is; each within the limits (a direct one that is not is never taken
+        first). If none is, the direct one (the safety stop, `guard`, still watches it)."""
         direct, why = self._fit_rest(t0, q, qd, qdd, goal, nominal)
-        if why or not self.clearance.segment_violation(direct):
+        if not why and not self.clearance.segment_violation(direct):
             return direct
         rise = self.clearance.config.rise
         for r in (rise, 2.0 * rise):
@@ -458,10 +458,11 @@ class StageMachine(LeafSystem):
                 return Segments((up, down))
         # Nothing clear: come to rest where the arm is (0.1 s on along its motion) rather than
         # sweep it through the table or the blade through a link; the next plan starts there.
-        hold = np.clip(q + 0.05 * np.asarray(qd), self.limits.q_lo, self.limits.q_hi)
-        stop, why_stop = self._fit_rest(t0, q, qd, qdd, hold, self.config.period)
-        if not why_stop and not self.clearance.segment_violation(stop):
-            return stop
+        for f in (0.05, 0.1, 0.2):
+            hold = np.clip(q + f * np.asarray(qd), self.limits.q_lo, self.limits.q_hi)
+            stop, why_stop = self._fit_rest(t0, q, qd, qdd, hold, self.config.period)
+            if not why_stop and not self.clearance.segment_violation(stop):
+                return stop
         return direct
 
     def guard(self, t: float, stage: Stage, plan: Plan) -> tuple[Stage, Plan]:
