@@ -41,7 +41,6 @@ Later versions add keys and bump `version`; readers refuse versions they do not 
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -53,7 +52,7 @@ from tabletennis.errors import DataFormatError, DmpError
 from tabletennis.primitives.config import DmpConfig, Formulation
 from tabletennis.primitives.learning import learn_primitive
 from tabletennis.primitives.library import (FORMAT_NAME as LIBRARY_FORMAT, LibraryEntry,
-                                            _Reader, _read_arrays, load_library)
+                                            _Reader, _read_arrays, load_library, write_npz)
 from tabletennis.primitives.primitive import DmpPrimitive
 from tabletennis.primitives.segmentation import (HITTING, Segment, SegmentationConfig,
                                                  segment)
@@ -223,10 +222,7 @@ def save_demonstrations(path: str | Path, demos: Sequence[Demonstration]) -> Pat
         arrays[pre + "segment_reasons"] = np.array([[s.begins, s.ends] for s in d.segments],
                                                    dtype=str).reshape(-1, 2)
         arrays[pre + "reward"] = np.array(d.reward, dtype=np.float64)
-    tmp = path.with_name(path.name + ".partial")
-    with open(tmp, "wb") as f:
-        np.savez(f, **arrays)
-    os.replace(tmp, path)
+    write_npz(path, arrays)
     return path
 
 

@@ -35,7 +35,6 @@ allow_pickle=False by the checked reader of library.py:
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,7 +43,7 @@ import numpy as np
 from tabletennis.errors import DataFormatError, DmpError
 from tabletennis.primitives.crkr import Crkr, CrkrConfig, spread
 from tabletennis.primitives.gating import GatingConfig, GatingState, initial_state
-from tabletennis.primitives.library import _Reader, _read_arrays
+from tabletennis.primitives.library import _Reader, _read_arrays, write_npz
 from tabletennis.primitives.momp import MovementLibrary
 
 FORMAT_NAME = "tabletennis.momp_state"
@@ -97,10 +96,7 @@ def save_learned_state(path: str | Path, state: LearnedState) -> Path:
         arrays.update({"crkr.states": c.states, "crkr.deltas": c.deltas, "crkr.costs": c.costs,
                        "crkr.scale": c.scale, "crkr.output_scale": c.output_scale,
                        "crkr.keep": np.array(int(c.keep), dtype=np.int64)})
-    tmp = path.with_name(path.name + ".partial")
-    with open(tmp, "wb") as f:
-        np.savez(f, **arrays)
-    os.replace(tmp, path)
+    write_npz(path, arrays)
     return path
 
 

@@ -95,11 +95,17 @@ def save_library(path: str | Path, entries: Sequence[LibraryEntry | DmpPrimitive
             arrays[pre + name] = np.asarray(getattr(p, name), dtype=np.float64)
         arrays[pre + "duration"] = np.array(p.duration, dtype=np.float64)
         arrays[pre + "augmented_state"] = s
+    write_npz(path, arrays)
+    return path
+
+
+def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Writes `arrays` to the .npz file `path` atomically (beside it first, then renamed): an
+    interrupted write never leaves a truncated file where a complete one was."""
     tmp = path.with_name(path.name + ".partial")
     with open(tmp, "wb") as f:
         np.savez(f, **arrays)
     os.replace(tmp, path)
-    return path
 
 
 def load_library(path: str | Path) -> list[LibraryEntry]:
