@@ -368,3 +368,27 @@ def test_a_failed_replan_keeps_the_plan_and_is_not_retried_for_the_same_predicti
     _predict(sm, ctx, 1.5, p=P_HIT + [0.03, 0, 0])
     _tick(sm, ctx, 1.204)                                    # it moved: tried again
     assert len(planner.calls) == 3
+
+
+def test_a_refusal_near_a_joint_limit_comes_to_rest_within_the_limits():
+    """The desired state at a refusal mid-backswing in serve 160 of the biomimetic 1000-serve run:
+    J5 6 mm inside its planner limit and moving towards it, large accelerations from a short refit.
+    Every quintic to a fixed posture from there fails (a short one on torque, a long one overshoots
+    the limit; the old fallback ran J1 at 1.63x its speed limit): the way to rest is a stop braking
+    steadily, within every limit and clear of the table, then on to the waiting posture."""
+    from tabletennis.planning.planner import HitPlanner
+
+    sm = StageMachine(HitPlanner(PlannerConfig(), model=thesis_model()), StageMachineConfig())
+    q = np.array([-0.8084, -0.041, -1.5802, 2.5852, -4.6537, -1.0952, -1.3069])
+    qd = np.array([-0.0259, 0.2986, -0.3695, -0.8078, -0.4893, 1.7613, -0.7489])
+    qdd = np.array([13.975, 5.592, 4.205, -24.601, 8.686, 46.142, -9.203])
+    assert q[4] - sm.limits.q_lo[4] < 0.01
+    seg = sm._rest_motion(0.956, q, qd, qdd, sm.rest, sm.config.return_duration)
+    assert sm.feasibility.check(seg) == ""
+    assert sm.clearance.segment_violation(seg) == ""
+    q1, qd1, _ = seg.end()
+    np.testing.assert_allclose(qd1, 0.0, atol=1e-9)
+    # From the stop, the machine sets off for the waiting posture once at rest.
+    back = sm._rest_motion(seg.t1, q1, qd1, 0.0, sm.rest, sm.config.return_duration)
+    assert sm.feasibility.check(back) == "" and sm.clearance.segment_violation(back) == ""
+    np.testing.assert_allclose(back.end()[0], sm.rest, atol=1e-9)
