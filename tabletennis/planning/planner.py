@@ -188,8 +188,12 @@ class HitPlanner:
             yield Refusal(f"hitting point {np.round(p, 3)} is outside the hitting plane's "
                           f"x {self.plane.x_range}, z {self.plane.z_range}")
             return
+        tried: list[Target] = []
         for attempt in range(self.target_attempts):
             target = self.strategy.choose(ball_index, attempt)
+            if any(same_target(target, o) for o in tried):
+                continue   # a fresh draw of a target already tried plans the same again
+            tried.append(target)
             planned = self.plan_for(target, t_hit, p, v, ball_index, q_guess, stroke=stroke)
             yield planned
             if near is not None and planned.solution is not None:

@@ -57,6 +57,12 @@ from tabletennis.planning.stages import Plan, Stage
 from tabletennis.planning.strokes import STROKES, WAITING_POSTURES, stroke_for
 from tabletennis.quintic import Segment, Segments, min_peak_final_acceleration
 
+def _same_prediction(a, b) -> bool:
+    """Whether two predictions (t_hit, p_WHit, v_WHit) are the very same frame's (None: no)."""
+    return (a is not None and b is not None and a[0] == b[0]
+            and np.array_equal(a[1], b[1]) and np.array_equal(a[2], b[2]))
+
+
 _EPS = 1e-9   # s: comparisons of times tolerate rounding (1.5 - 1.15 > 0.35 in floats)
 
 
@@ -215,6 +221,7 @@ class StageMachine(LeafSystem):
                         direct = self._direct(t, plan, prediction, q, qd, qdd, plan.ball_index)
                         if direct is not None:
                             return direct
+                        plan = replace(plan, failed_direct=prediction)
                     return stage, plan
                 # Awaiting -> Preparation: to the stroke's backswing by the hitting stage's start.
                 stroke = stroke_for(p_hit)
@@ -239,6 +246,7 @@ class StageMachine(LeafSystem):
                                           prepared.ball_index)
                     if direct is not None:
                         return direct
+                    prepared = replace(prepared, failed_direct=prediction)
                 return Stage.PREPARATION, prepared
             # The hitting stage starts now.
             ball_index = plan.ball_index + (1 if stage is Stage.AWAITING else 0)
@@ -388,7 +396,12 @@ class StageMachine(LeafSystem):
     def _direct(self, t: float, plan: Plan, prediction, q, qd, qdd, ball_index: int):
         """(Stage.HITTING, plan) with one quintic from now to the hit if that is within the limits
         (StageMachineConfig.direct_when_late: the backswing cannot be reached before the hitting
-        stage would start), else None."""
+        stage would start), else None. A prediction it failed for is not tried again
+        (plan.failed_direct): the predictor holds each 60 Hz frame's prediction over eight 2 ms
+        updates, and each try is a full candidate search (a quarter of a biomimetic serve's time
+        went on repeating them)."""
+        if _same_prediction(prediction, plan.failed_direct):
+            return None
         t_hit, p_hit, v_hit = prediction
         q_early = plan.adapted[2] if plan.adapted else None
         planned = first_acceptable(

@@ -39,6 +39,7 @@ class Plan:
     adapted: tuple | None = None     # (time, prediction, its hit's q) the backswing aims at
     stroke: object = None            # the StrokeKind chosen for the ball being prepared for
     direct: bool = False             # the hitting quintic runs from where the arm was to the hit
+    failed_direct: tuple | None = None   # the prediction a direct hit last failed for (not retried)
 
     def __deepcopy__(self, memo) -> "Plan":
         # Drake clones abstract state (by deepcopy for Python values) before every unrestricted
