@@ -171,20 +171,22 @@ class HitPlanner:
         return self.ik.limits
 
     def candidates(self, t_hit: float, p_WHit, v_WHit, ball_index: int,
-                   q_guess=None, stroke: StrokeKind | None = None, near=None
-                   ) -> Iterator[PlannedHit | Refusal]:
+                   q_guess=None, stroke: StrokeKind | None = None, near=None,
+                   window: bool = True) -> Iterator[PlannedHit | Refusal]:
         """One plan or refusal per strategy draw for the ball's prediction (at most
         target_attempts; a single refusal when the prediction itself cannot be played). stroke:
         the stroke already chosen for this ball (kept near its region, strokes.stroke_for). near:
         where the arm is; after each draw's comfort-posture plan, the same hit with the IK pulled
         towards there instead (each joint weighted by its travel time, 1 / v_max^2): the least
-        motion to the hit, for a caller whose check the first refused."""
+        motion to the hit, for a caller whose check the first refused. window: refuse a crossing
+        outside the hitting plane's accepted area (HittingPlaneConfig.x_range, z_range); False for
+        the re-plan of a stroke under way, which follows its ball wherever the arm can reach it."""
         p = np.asarray(p_WHit, dtype=float)
         v = np.asarray(v_WHit, dtype=float)
         if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v)) and np.isfinite(t_hit)):
             yield Refusal(f"non-finite prediction p={p}, v={v}, t_hit={t_hit}")
             return
-        if not self.plane.contains(p):
+        if window and not self.plane.contains(p):
             yield Refusal(f"hitting point {np.round(p, 3)} is outside the hitting plane's "
                           f"x {self.plane.x_range}, z {self.plane.z_range}")
             return

@@ -283,7 +283,8 @@ class StageMachine(LeafSystem):
                 t_hit, p_hit, v_hit = prediction
                 planned = first_acceptable(
                     self.planner.candidates(t_hit, p_hit, v_hit, hit.ball_index, hit.q_hit,
-                                            stroke=hit.stroke, near=self._near(hit.q_hit)),
+                                            stroke=hit.stroke, near=self._near(hit.q_hit),
+                                            window=False),
                     lambda h: self._hit_check(
                         self._hitting_segment(t, plan.t_stage_start, q, qd, qdd, h,
                                               direct=plan.direct), h))

@@ -64,3 +64,23 @@ def test_a_target_the_arm_cannot_play_falls_back_to_another_draw():
     single = HitPlanner(PlannerConfig(target_attempts=1), model=thesis_model(), strategy=Scripted())
     refused = single.plan(2.0, np.array([-0.5, -0.15, -0.45]), np.array([-0.1, 4.0, -0.5]), 0)
     assert isinstance(refused, Refusal) and "net" in refused.reason
+
+
+def test_a_stroke_under_way_follows_its_ball_out_of_the_accepted_area(planner):
+    """The accepted area decides which balls a stroke starts for; a re-plan (window=False) follows
+    a ball whose prediction moved just outside it while the arm can reach it (serve 39 of the
+    biomimetic's 1000: 7 cm past x = -0.9, missed on the old plan, now hit), and still refuses
+    one the arm cannot reach."""
+    from tabletennis.planning.planner import first_acceptable
+
+    p, v = np.array([-0.95, -0.15, -0.55]), np.array([-0.3, 4.0, -0.5])
+    assert not planner.plane.contains(p)
+    inside = first_acceptable(planner.candidates(2.0, p, v, 0))
+    assert isinstance(inside, Refusal) and "outside the hitting plane" in inside.reason
+    hit = first_acceptable(planner.candidates(2.0, p, v, 0, window=False))
+    assert isinstance(hit, PlannedHit), getattr(hit, "reason", "")
+    p_WR, _ = planner.ik.racket_pose(hit.q_hit)
+    assert np.linalg.norm(p_WR - (p - planner.contact_distance * hit.n_WRacket)) < 2e-3
+    far = first_acceptable(planner.candidates(2.0, np.array([-1.5, -0.15, -0.55]), v, 0,
+                                              window=False))
+    assert isinstance(far, Refusal) and "IK" in far.reason

@@ -41,7 +41,8 @@ class StubPlanner:
         self.refuse = refuse
         self.calls = []
 
-    def candidates(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None, near=None):
+    def candidates(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None, near=None,
+                   window=True):
         yield self.plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
 
     def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None):
