@@ -57,6 +57,7 @@ from tabletennis.planning.stages import Plan, Stage
 from tabletennis.planning.strokes import STROKES, WAITING_POSTURES, stroke_for
 from tabletennis.quintic import Segment, Segments, min_peak_final_acceleration
 
+
 def _same_prediction(a, b) -> bool:
     """Whether two predictions (t_hit, p_WHit, v_WHit) are the very same frame's (None: no)."""
     return (a is not None and b is not None and a[0] == b[0]
