@@ -271,7 +271,7 @@ class AdaptiveStageMachine(StageMachine):
                attempts=None) -> _Choice:
         """The feasible hit of least cost (module docstring). like: the plan being re-planned: only
         its hitting time (in its way (`_evaluate`), then in any) and its neighbours. attempts: at
-        most this many of the strategy's draws (HitPlanner.target_attempts if None; a retry of a
+        most this many of the strategy's draws (AdaptiveConfig.target_attempts if None; a retry of a
         refused ball takes one)."""
         a = self.adaptive
         times, ps, vs = self.candidate_times(t, path)
@@ -281,7 +281,7 @@ class AdaptiveStageMachine(StageMachine):
                            "bounce")
         reasons: dict[str, int] = {}
         aimed: list = []
-        for attempt in range(attempts or self.planner.target_attempts):
+        for attempt in range(attempts or a.target_attempts):
             target = self.planner.strategy.choose(ball_index, attempt)
             if any(same_target(target, o) for o in aimed):
                 continue   # a fresh draw of a target already tried searches the same again

@@ -149,6 +149,11 @@ class AdaptiveConfig:
     miss_tolerance: when a re-plan near the planned hitting time fails and the ball predicted then
         is this far from the planned hitting point, the whole path is searched again (the blade's
         sweet spot is a few cm; the racket-ball offset goal is 3 cm).
+    target_attempts: the strategy's draws the first search of a ball tries, a target already tried
+        skipped, before the ball is refused (8; PlannerConfig.target_attempts, 3, is the
+        biomimetic's). Some low balls can be returned to only a few of the 18 targets and net
+        heights: of 20 serves refused with 3 draws in the 1000-serve run, 3 are hit with 8 (and
+        with 24 no more), at about 1 s more a refused serve.
     """
 
     y_range: tuple[float, float] = (-0.8, 0.1)
@@ -164,8 +169,13 @@ class AdaptiveConfig:
     min_approach: float = 0.1
     retry_period: float = 0.1
     miss_tolerance: float = 0.02
+    target_attempts: int = 8
 
     def __post_init__(self) -> None:
+        if (isinstance(self.target_attempts, bool) or not isinstance(self.target_attempts, int)
+                or self.target_attempts < 1):
+            raise ConfigError(f"AdaptiveConfig.target_attempts must be an integer >= 1, got "
+                              f"{self.target_attempts!r}")
         require_nonnegative("AdaptiveConfig", end_clearance=self.end_clearance,
                             z_below_end=self.z_below_end)
         require_positive("AdaptiveConfig", min_lead=self.min_lead, coarse_step=self.coarse_step,

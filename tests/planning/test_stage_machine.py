@@ -259,6 +259,10 @@ def test_config_checks():
         StageMachineConfig(hitting_duration_min=0.4, hitting_duration_max=0.35)
     with pytest.raises(ConfigError, match="replan_cutoff"):
         StageMachineConfig(replan_cutoff=-0.1)
+    from tabletennis.planning.config import AdaptiveConfig
+    for bad in (0, 2.5, True):
+        with pytest.raises(ConfigError, match="AdaptiveConfig.target_attempts"):
+            AdaptiveConfig(target_attempts=bad)
 
 
 def test_with_the_real_planner_the_stroke_meets_the_ball_at_the_planned_state():
