@@ -21,6 +21,8 @@ from tabletennis.scenario import Scenario
 CHROMIUM = ["--headless", "--no-sandbox", "--disable-gpu", "--use-gl=angle",
             "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-first-run",
             "--disable-background-networking", "--disable-component-update", "--disable-sync",
+            # no waiting on a network that drops the browser's own calls home
+            "--disable-quic", "--host-resolver-rules=MAP * ~NOTFOUND", "--disable-dev-shm-usage",
             "--virtual-time-budget=4000", "--window-size=960,600"]
 
 

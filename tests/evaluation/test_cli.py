@@ -119,20 +119,26 @@ def test_a_recording_plays_in_headless_chromium_without_console_errors(tmp_path)
 
     html = record(Scenario(seed=1), [0], tmp_path / "r.html")
     shot = tmp_path / "shot.png"
-    try:
-        res = subprocess.run(
-            ["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=angle",
-             "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-first-run",
-             "--disable-background-networking", "--disable-component-update", "--disable-sync",
-             # The browser's own calls home (accounts, updates, time) fail at once instead of waiting
-             # on a network that drops them: CI's machine has none, and a run there hung past 120 s.
-             "--disable-quic", "--host-resolver-rules=MAP * ~NOTFOUND",
-             f"--user-data-dir={tmp_path / 'profile'}", "--enable-logging=stderr", "--v=0",
-             "--virtual-time-budget=6000", "--window-size=640,480", f"--screenshot={shot}",
-             html.as_uri()], capture_output=True, text=True, timeout=120)
-    except subprocess.TimeoutExpired as e:
-        tail = (e.stderr or b"").decode(errors="replace").splitlines()[-40:]
-        pytest.fail("chromium did not finish in 120 s; the end of its log:\n" + "\n".join(tail))
+    args = ["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=angle",
+            "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-first-run",
+            "--disable-background-networking", "--disable-component-update", "--disable-sync",
+            # The browser's own calls home (accounts, updates, time) fail at once instead of
+            # waiting on a network that drops them: CI's machine has none, and a run there hung
+            # past 120 s. Shared memory in /tmp: a container's /dev/shm may be 64 MB.
+            "--disable-quic", "--host-resolver-rules=MAP * ~NOTFOUND", "--disable-dev-shm-usage",
+            "--enable-logging=stderr", "--v=0", "--virtual-time-budget=6000",
+            "--window-size=640,480", f"--screenshot={shot}", html.as_uri()]
+    log = []
+    for attempt in range(2):   # a fresh machine's first start builds its caches
+        profile = f"--user-data-dir={tmp_path / f'profile{attempt}'}"
+        try:
+            res = subprocess.run(args[:1] + [profile] + args[1:], capture_output=True, text=True,
+                                 timeout=120)
+            break
+        except subprocess.TimeoutExpired as e:
+            log = (e.stderr or b"").decode(errors="replace").splitlines()[-40:]
+    else:
+        pytest.fail("chromium did not finish in 2 x 120 s; the end of its log:\n" + "\n".join(log))
     console = [line for line in res.stderr.splitlines() if ":CONSOLE" in line]
     errors = [line for line in console if "ERROR:CONSOLE" in line or "Uncaught" in line]
     assert not errors, errors
