@@ -53,6 +53,7 @@ from tabletennis.planning.config import StageMachineConfig
 from tabletennis.planning.limits import Feasibility
 from tabletennis.planning.planner import (PLANNED_HIT_SIZE, PlannedHit, Refusal,
                                           first_acceptable)
+from tabletennis.planning.rest import rest_motion
 from tabletennis.planning.stages import Plan, Stage
 from tabletennis.planning.strokes import STROKES, WAITING_POSTURES, stroke_for
 from tabletennis.quintic import Segment, Segments, min_peak_final_acceleration
@@ -460,56 +461,10 @@ class StageMachine(LeafSystem):
                        last_reason=reason or plan.last_reason)
 
     def _rest_motion(self, t0: float, q, qd, qdd, goal, nominal: float):
-        """The quickest feasible motion from (q, qd, qdd) at t0 to `goal` at rest (`_fit_rest`) that
-        keeps the arm and the blade clear of the table (planning/clearance.py): the direct quintic,
-        else by way of a posture with the blade lifted (ClearanceConfig.rise, then twice that), else
-        a stop where the arm is; each within the limits (a direct one that is not is never taken
-        first). If none is, the same again from the desired acceleration set to zero (a step in
-        torque the limits check like any other): a short re-fitted segment can leave an
-        acceleration that a slow quintic to rest carries into a swing far past the goal (serve 160
-        of the biomimetic 1000-serve run: J1 at 1.63x its limit on a 4 s return). If none is
-        either, the direct one (the safety stop, `guard`, still watches it)."""
-        first = None
-        for a0 in (qdd, 0.0):
-            seg, ok = self._rest_ladder(t0, q, qd, a0, goal, nominal)
-            if ok:
-                return seg
-            first = first or seg
-        return first
-
-    def _rest_ladder(self, t0: float, q, qd, qdd, goal, nominal: float):
-        """(segment, True) for `_rest_motion`'s first feasible, clear option from (q, qd, qdd),
-        or (the direct quintic, False)."""
-        direct, why = self._fit_rest(t0, q, qd, qdd, goal, nominal)
-        if not why and not self.clearance.segment_violation(direct):
-            return direct, True
-        rise = self.clearance.config.rise
-        for r in (rise, 2.0 * rise):
-            via = self.clearance.lift(q, r)
-            up, why_up = self._fit_rest(t0, q, qd, qdd, via, 0.5 * nominal)
-            if why_up or self.clearance.segment_violation(up):
-                continue
-            down, why_down = self._fit_rest(up.t1, via, 0.0, 0.0, goal, nominal)
-            if not why_down and not self.clearance.segment_violation(down):
-                return Segments((up, down)), True
-        # Nothing clear: come to rest where the arm is rather than sweep it through the table or
-        # the blade through a link; the next plan starts there. First where a steady braking over
-        # the stop's duration T ends (q + qd T / 2): a fixed goal overshoots by more the longer the
-        # stop, so near a position limit no duration of it may fit; then 0.05-0.2 s on along the
-        # motion.
-        qd = np.asarray(qd, dtype=float)
-        lo, hi = self.limits.q_lo, self.limits.q_hi
-        stop, why_stop = self.feasibility.fit_rest_segment(
-            lambda a, b: Segment.make(a, b, q, qd, qdd, np.clip(q + 0.5 * (b - a) * qd, lo, hi),
-                                      0.0, 0.0), t0, self.config.period)
-        if not why_stop and not self.clearance.segment_violation(stop):
-            return stop, True
-        for f in (0.05, 0.1, 0.2):
-            hold = np.clip(q + f * qd, lo, hi)
-            stop, why_stop = self._fit_rest(t0, q, qd, qdd, hold, self.config.period)
-            if not why_stop and not self.clearance.segment_violation(stop):
-                return stop, True
-        return direct, False
+        """The quickest motion from (q, qd, qdd) at t0 to `goal` at rest within the limits and clear
+        of the table (planning/rest.py)."""
+        return rest_motion(t0, q, qd, qdd, goal, nominal, feasibility=self.feasibility,
+                           clearance=self.clearance, period=self.config.period)
 
     def guard(self, t: float, stage: Stage, plan: Plan) -> tuple[Stage, Plan]:
         """The safety stop (thesis 3.3.1; StageMachineConfig.safety_margin, safety_lookahead,
