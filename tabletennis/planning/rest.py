@@ -14,7 +14,8 @@ the biomimetic 1000-serve run turned J1 at 1.63x its limit on a 4 s return that 
    (q + qd T / 2; a fixed goal overshoots by more the longer the stop, so next to a position limit no
    duration of it may fit), then 0.05-0.2 s on along the motion.
 
-If nothing fits, the direct quintic (the stage machine's safety stop still watches it).
+If nothing fits, the caller's fallback (the motion under way, when it ends at rest), else the direct
+quintic (the stage machine's safety stop still watches it).
 """
 
 from __future__ import annotations
@@ -27,16 +28,16 @@ from tabletennis.quintic import Segment, Segments
 
 
 def rest_motion(t0: float, q, qd, qdd, goal, nominal: float, *, feasibility: Feasibility,
-                clearance: TableClearance, period: float):
+                clearance: TableClearance, period: float, fallback=None):
     """The first option of the module docstring that fits, from (q, qd, qdd) at t0 to `goal` at
-    rest, no quicker than `nominal` [s] (a stop: than `period`)."""
+    rest, no quicker than `nominal` [s] (a stop: than `period`); if none, `fallback` when given."""
     first = None
     for a0 in (qdd, 0.0):
         seg, ok = _ladder(t0, q, qd, a0, goal, nominal, feasibility, clearance, period)
         if ok:
             return seg
         first = first or seg
-    return first
+    return first if fallback is None else fallback
 
 
 def _fit(feasibility: Feasibility, t0: float, q, qd, qdd, goal, nominal: float):

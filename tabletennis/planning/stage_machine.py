@@ -455,16 +455,24 @@ class StageMachine(LeafSystem):
                 or np.max(np.abs(v - v_ref)) > c.replan_velocity)
 
     def _to_rest(self, t: float, plan: Plan, reason: str) -> Plan:
+        """Back to the waiting posture from the desired state at t. If no way there fits the limits
+        and the motion under way ends at rest (a backswing), that motion is kept: it was checked
+        whole before it ran, and from its end the awaiting stage sets off for the waiting posture
+        (serve 13 of the biomimetic topspin run, refused mid-backswing with J6 0.04 rad from its
+        limit at 1.6 rad/s, could stop in no other way: J3 had run at 1.14x its speed limit)."""
         q, qd, qdd = plan.segment.at(t)
-        seg = self._rest_motion(t, q, qd, qdd, self.rest, self.config.return_duration)
+        ends_at_rest = t < plan.segment.t1 and np.allclose(plan.segment.end()[1], 0.0, atol=1e-9)
+        seg = self._rest_motion(t, q, qd, qdd, self.rest, self.config.return_duration,
+                                fallback=plan.segment if ends_at_rest else None)
         return replace(plan, segment=seg, t_stage_start=t, hit=None,
                        last_reason=reason or plan.last_reason)
 
-    def _rest_motion(self, t0: float, q, qd, qdd, goal, nominal: float):
+    def _rest_motion(self, t0: float, q, qd, qdd, goal, nominal: float, fallback=None):
         """The quickest motion from (q, qd, qdd) at t0 to `goal` at rest within the limits and clear
-        of the table (planning/rest.py)."""
+        of the table (planning/rest.py); `fallback` if none is (None: the direct quintic)."""
         return rest_motion(t0, q, qd, qdd, goal, nominal, feasibility=self.feasibility,
-                           clearance=self.clearance, period=self.config.period)
+                           clearance=self.clearance, period=self.config.period,
+                           fallback=fallback)
 
     def guard(self, t: float, stage: Stage, plan: Plan) -> tuple[Stage, Plan]:
         """The safety stop (thesis 3.3.1; StageMachineConfig.safety_margin, safety_lookahead,

@@ -397,3 +397,22 @@ def test_a_refusal_near_a_joint_limit_comes_to_rest_within_the_limits():
     back = sm._rest_motion(seg.t1, q1, qd1, 0.0, sm.rest, sm.config.return_duration)
     assert sm.feasibility.check(back) == "" and sm.clearance.segment_violation(back) == ""
     np.testing.assert_allclose(back.end()[0], sm.rest, atol=1e-9)
+
+
+def test_a_refusal_mid_backswing_keeps_the_backswing_when_nothing_else_fits():
+    """A backswing that brings J6 to 5 mm of its limit at speed: refused 60 ms in (6 rad/s, 0.14 rad
+    from the limit), no quintic to rest fits (the old return ran one passing the limit by 8 rad); the
+    backswing itself, checked whole before it ran, ends at rest inside the limits and is kept."""
+    from tabletennis.planning.planner import HitPlanner
+    from tabletennis.planning.stages import Plan
+    from tabletennis.quintic import Segment
+
+    sm = StageMachine(HitPlanner(PlannerConfig(), model=thesis_model()), StageMachineConfig())
+    lo = sm.limits.q_lo
+    q0, qb = sm.rest.copy(), sm.rest.copy()
+    q0[5], qb[5] = lo[5] + 0.35, lo[5] + 0.005
+    backswing = Segment.make(0.0, 0.107, q0, 0.0, 0.0, qb, 0.0, 0.0)
+    assert sm.feasibility.check(backswing) == ""
+    new = sm._to_rest(0.06, Plan(backswing), "refused")
+    assert new.segment is backswing and new.t_stage_start == 0.06
+    assert sm.feasibility.check(new.segment) == ""
