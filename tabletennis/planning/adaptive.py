@@ -39,7 +39,7 @@ from pydrake.common.value import AbstractValue
 
 from tabletennis.errors import ConfigError
 from tabletennis.planning.config import AdaptiveConfig, StageMachineConfig
-from tabletennis.planning.planner import PlannedHit, Refusal, same_target
+from tabletennis.planning.planner import PlannedHit, Refusal, distinct_targets
 from tabletennis.planning.stage_machine import Plan, Stage, StageMachine
 from tabletennis.quintic import Segment, Segments, thesis_final_acceleration
 
@@ -280,12 +280,8 @@ class AdaptiveStageMachine(StageMachine):
                            "no point of the predicted path lies in the reachable region after the "
                            "bounce")
         reasons: dict[str, int] = {}
-        aimed: list = []
-        for attempt in range(attempts or a.target_attempts):
-            target = self.planner.strategy.choose(ball_index, attempt)
-            if any(same_target(target, o) for o in aimed):
-                continue   # a fresh draw of a target already tried searches the same again
-            aimed.append(target)
+        for target in distinct_targets(self.planner.strategy, ball_index,
+                                       attempts or a.target_attempts):
 
             def tried(k, guess, **kw) -> list[_Choice]:
                 choices, why = self._evaluate(t, q, qd, qdd, float(times[k]), ps[k], vs[k],

@@ -103,6 +103,17 @@ def same_target(a: Target, b: Target) -> bool:
     return bool(np.array_equal(a.p_WTarget, b.p_WTarget) and a.z_net == b.z_net)
 
 
+def distinct_targets(strategy, ball_index: int, attempts: int) -> Iterator[Target]:
+    """The strategy's first `attempts` draws for a ball, a target already drawn left out (the same
+    target plans the same again; with 18 targets x net heights, repeats are common)."""
+    drawn: list[Target] = []
+    for attempt in range(attempts):
+        target = strategy.choose(ball_index, attempt)
+        if not any(same_target(target, o) for o in drawn):
+            drawn.append(target)
+            yield target
+
+
 def restart_guesses(kind: StrokeKind) -> list[np.ndarray]:
     """IK starts for a stroke: its comfort posture, then the other strokes' comfort postures."""
     return [STROKES[kind].comfort] + [s.comfort for k, s in STROKES.items() if k is not kind]
@@ -190,12 +201,7 @@ class HitPlanner:
             yield Refusal(f"hitting point {np.round(p, 3)} is outside the hitting plane's "
                           f"x {self.plane.x_range}, z {self.plane.z_range}")
             return
-        tried: list[Target] = []
-        for attempt in range(self.target_attempts):
-            target = self.strategy.choose(ball_index, attempt)
-            if any(same_target(target, o) for o in tried):
-                continue   # a fresh draw of a target already tried plans the same again
-            tried.append(target)
+        for target in distinct_targets(self.strategy, ball_index, self.target_attempts):
             planned = self.plan_for(target, t_hit, p, v, ball_index, q_guess, stroke=stroke)
             yield planned
             if near is not None and planned.solution is not None:

@@ -40,7 +40,9 @@ def rest_motion(t0: float, q, qd, qdd, goal, nominal: float, *, feasibility: Fea
     return first if fallback is None else fallback
 
 
-def _fit(feasibility: Feasibility, t0: float, q, qd, qdd, goal, nominal: float):
+def fit_rest(feasibility: Feasibility, t0: float, q, qd, qdd, goal, nominal: float):
+    """The quickest feasible quintic from (q, qd, qdd) at t0 to `goal` at rest, no quicker than
+    `nominal` (planning/limits.py); (segment, '') or (the longest tried, why it fails)."""
     return feasibility.fit_rest_segment(
         lambda a, b: Segment.make(a, b, q, qd, qdd, goal, 0.0, 0.0), t0, nominal)
 
@@ -48,16 +50,16 @@ def _fit(feasibility: Feasibility, t0: float, q, qd, qdd, goal, nominal: float):
 def _ladder(t0, q, qd, qdd, goal, nominal, feasibility, clearance, period):
     """(segment, True) for the first feasible, clear option from (q, qd, qdd), or (the direct
     quintic, False)."""
-    direct, why = _fit(feasibility, t0, q, qd, qdd, goal, nominal)
+    direct, why = fit_rest(feasibility, t0, q, qd, qdd, goal, nominal)
     if not why and not clearance.segment_violation(direct):
         return direct, True
     rise = clearance.config.rise
     for r in (rise, 2.0 * rise):
         via = clearance.lift(q, r)
-        up, why_up = _fit(feasibility, t0, q, qd, qdd, via, 0.5 * nominal)
+        up, why_up = fit_rest(feasibility, t0, q, qd, qdd, via, 0.5 * nominal)
         if why_up or clearance.segment_violation(up):
             continue
-        down, why_down = _fit(feasibility, up.t1, via, 0.0, 0.0, goal, nominal)
+        down, why_down = fit_rest(feasibility, up.t1, via, 0.0, 0.0, goal, nominal)
         if not why_down and not clearance.segment_violation(down):
             return Segments((up, down)), True
     qd = np.asarray(qd, dtype=float)
@@ -68,7 +70,7 @@ def _ladder(t0, q, qd, qdd, goal, nominal, feasibility, clearance, period):
     if not why_stop and not clearance.segment_violation(stop):
         return stop, True
     for f in (0.05, 0.1, 0.2):
-        stop, why_stop = _fit(feasibility, t0, q, qd, qdd, np.clip(q + f * qd, lo, hi), period)
+        stop, why_stop = fit_rest(feasibility, t0, q, qd, qdd, np.clip(q + f * qd, lo, hi), period)
         if not why_stop and not clearance.segment_violation(stop):
             return stop, True
     return direct, False

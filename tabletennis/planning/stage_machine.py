@@ -53,7 +53,7 @@ from tabletennis.planning.config import StageMachineConfig
 from tabletennis.planning.limits import Feasibility
 from tabletennis.planning.planner import (PLANNED_HIT_SIZE, PlannedHit, Refusal,
                                           first_acceptable)
-from tabletennis.planning.rest import rest_motion
+from tabletennis.planning.rest import fit_rest, rest_motion
 from tabletennis.planning.stages import Plan, Stage
 from tabletennis.planning.strokes import STROKES, WAITING_POSTURES, stroke_for
 from tabletennis.quintic import Segment, Segments, min_peak_final_acceleration
@@ -442,8 +442,7 @@ class StageMachine(LeafSystem):
     def _fit_rest(self, t0: float, q, qd, qdd, goal, nominal: float) -> tuple[Segment, str]:
         """The quickest feasible quintic from (q, qd, qdd) at t0 to `goal` at rest, no quicker than
         `nominal` (planning/limits.py); (segment, '') or (the longest tried, why it fails)."""
-        return self.feasibility.fit_rest_segment(
-            lambda a, b: Segment.make(a, b, q, qd, qdd, goal, 0.0, 0.0), t0, nominal)
+        return fit_rest(self.feasibility, t0, q, qd, qdd, goal, nominal)
 
     def _changed(self, prediction, reference) -> bool:
         """Whether prediction (t_hit, p, v) moved beyond the thresholds from reference (same form)."""
