@@ -249,9 +249,11 @@ class AdaptiveStageMachine(StageMachine):
             return []
         a_f = thesis_final_acceleration(duration=T, p_i=q, v_i=qd, p_f=hit.q_hit, v_f=hit.qd_hit)
         out = [Segments((Segment.make(t, hit.t_hit, q, qd, qdd, hit.q_hit, hit.qd_hit, a_f),))]
-        T_s = a.stroke_duration
-        t_stroke = hit.t_hit - T_s
-        if t_stroke - t >= a.min_approach:
+        for T_s in stroke_durations(hit.q_hit, hit.qd_hit, self.limits.q_lo, self.limits.q_hi,
+                                    a.stroke_duration, a.min_stroke):
+            t_stroke = hit.t_hit - T_s
+            if t_stroke - t < a.min_approach:
+                continue
             # The stroke's start: back along the hitting velocity by what a constant acceleration
             # from rest covers in T_s (half of qd T_s), inside the limits.
             q_b = np.clip(hit.q_hit - 0.5 * T_s * hit.qd_hit, self.limits.q_lo, self.limits.q_hi)
@@ -326,6 +328,21 @@ class AdaptiveStageMachine(StageMachine):
             reasons[ch.reason] = reasons.get(ch.reason, 0) + 1
         return _Choice(math.inf, None, None, f"no feasible hit along the path ({len(times)} "
                                              f"points; most often: {_most_common(reasons)})")
+
+
+def stroke_durations(q_hit, qd_hit, q_lo, q_hi, T_s: float, T_min: float) -> list[float]:
+    """The stroke's durations to try (s): T_s and, when its start posture (q_hit - 0.5 T_s qd_hit:
+    from rest at constant acceleration) would lie beyond a joint's position limit, the longest
+    duration that keeps every joint inside, if at least T_min. (With the start clipped to the
+    limit, the stroke swings back past it to gather its speed: the hits near a limit and moving
+    away from it were all refused.)"""
+    qd = np.asarray(qd_hit, dtype=float)
+    room = np.where(qd > 0.0, q_hit - q_lo, q_hi - q_hit)
+    fast = np.abs(qd) > 1e-9
+    T_fit = float(np.min(2.0 * np.maximum(room[fast], 0.0) / np.abs(qd[fast]), initial=np.inf))
+    if T_fit >= T_s:
+        return [T_s]
+    return [T_s] + ([T_fit] if T_fit >= T_min else [])
 
 
 def _most_common(reasons: dict[str, int]) -> str:

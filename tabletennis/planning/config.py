@@ -142,6 +142,8 @@ class AdaptiveConfig:
     coarse_step, fine_step: the search's spacing of candidate hitting times;
     stroke_duration: the stroke from rest to the hit (the thesis's hitting stage, 0.25-0.35 s);
         before it the arm approaches the stroke's start posture and waits there at rest;
+    min_stroke: the shortest stroke: one whose start from rest would lie beyond a joint's limit
+        is also tried shortened, down to this (planning/adaptive.stroke_durations);
     min_approach: with less time than this before the stroke, the stroke starts from where the arm
         is (one quintic to the hit);
     retry_period: a refused ball is tried again (with the strategy's first draw only) on the first
@@ -166,6 +168,7 @@ class AdaptiveConfig:
     coarse_step: float = 0.04
     fine_step: float = 0.01
     stroke_duration: float = 0.3
+    min_stroke: float = 0.12
     min_approach: float = 0.1
     retry_period: float = 0.1
     miss_tolerance: float = 0.02
@@ -178,7 +181,8 @@ class AdaptiveConfig:
                               f"{self.target_attempts!r}")
         require_nonnegative("AdaptiveConfig", end_clearance=self.end_clearance,
                             z_below_end=self.z_below_end)
-        require_positive("AdaptiveConfig", min_lead=self.min_lead, coarse_step=self.coarse_step,
+        require_positive("AdaptiveConfig", min_stroke=self.min_stroke, min_lead=self.min_lead,
+                         coarse_step=self.coarse_step,
                          fine_step=self.fine_step,
                          z_clearance=self.z_clearance, stroke_duration=self.stroke_duration,
                          min_approach=self.min_approach, miss_tolerance=self.miss_tolerance,

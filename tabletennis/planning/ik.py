@@ -57,6 +57,13 @@ class IKConfig:
         solve.
     limit_margin: joint limits shrunk by this much (the controller tracks with some error).
     velocity_fraction: the hit's joint speeds must stay below this fraction of the WAM's limits.
+    runway_time: a joint must have room behind its hitting angle to gather its hitting speed: at
+        least 0.5 runway_time |qd| between the angle and the limit it moves away from (what a
+        constant acceleration from rest over runway_time covers). A hit with less is solved again
+        with that joint's bound moved in by the room it needs. (Without it the IK put the wrist's
+        J6 at its bound for a low ball's blade tilt while the hit swung it away at 4-6 rad/s: no
+        motion reaches that state from inside the limits; 28 such candidates in one refused
+        serve.) 0 turns the check off.
     """
 
     weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 4.0, 4.0, 4.0)
@@ -64,6 +71,7 @@ class IKConfig:
     normal_tolerance: float = 0.002
     limit_margin: float = 0.1
     velocity_fraction: float = 0.9
+    runway_time: float = 0.15
 
     def __post_init__(self) -> None:
         if len(self.weights) != 7:
@@ -73,7 +81,8 @@ class IKConfig:
         require_positive("IKConfig", position_tolerance=self.position_tolerance,
                          normal_tolerance=self.normal_tolerance,
                          velocity_fraction=self.velocity_fraction)
-        require_nonnegative("IKConfig", limit_margin=self.limit_margin)
+        require_nonnegative("IKConfig", limit_margin=self.limit_margin,
+                            runway_time=self.runway_time)
 
 
 class _Program:
@@ -88,16 +97,19 @@ class _Program:
         self.ik = InverseKinematics(plant, with_joint_limits=False)
         self.q = self.ik.q()
         self.prog = self.ik.get_mutable_prog()
-        self.prog.AddBoundingBoxConstraint(owner.q_lo, owner.q_hi, self.q)
+        self.box = self.prog.AddBoundingBoxConstraint(owner.q_lo, owner.q_hi, self.q)
         tol = owner.config.position_tolerance
         self.position = self.ik.AddPositionConstraint(
             racket_frame, np.zeros(3), plant.world_frame(), -tol * np.ones(3), tol * np.ones(3))
         self.normal = None
         self.cost = self.prog.AddQuadraticErrorCost(owner.W, np.zeros(7), self.q)
 
-    def solve(self, p, n, W, q_com, guess) -> tuple[np.ndarray, str]:
-        """(q, '' or why SNOPT failed)."""
+    def solve(self, p, n, W, q_com, guess, lo=None, hi=None) -> tuple[np.ndarray, str]:
+        """(q, '' or why SNOPT failed). lo, hi: joint bounds for this solve (the IK's if None)."""
         tol = self.owner.config.position_tolerance
+        lo = self.owner.q_lo if lo is None else lo
+        hi = self.owner.q_hi if hi is None else hi
+        self.box.evaluator().set_bounds(lo, hi)
         self.position.evaluator().UpdateLowerBound(p - tol)
         self.position.evaluator().UpdateUpperBound(p + tol)
         if self.normal is not None:
@@ -223,7 +235,39 @@ class HittingIK:
         q, failure = self._program.solve(p, n, W, q_com, guess)
         if failure:
             return IKResult(False, q, failure)
-        return self.check(q, p, n, v_WRacket)
+        result = self.check(q, p, n, v_WRacket)
+        if not result.success or v_WRacket is None or self.config.runway_time <= 0.0:
+            return result
+        lo, hi = self.runway_bounds(result.q, result.qd)
+        if np.all(lo <= result.q + 1e-9) and np.all(result.q <= hi + 1e-9):
+            return result
+        if np.any(lo > hi):
+            k = int(np.argmax(lo - hi))
+            return IKResult(False, result.q, f"joint {k + 1} has no room behind it to gather "
+                            f"{result.qd[k]:.2f} rad/s", result.position_error,
+                            result.normal_error, result.qd)
+        q, failure = self._program.solve(p, n, W, q_com, np.clip(result.q, lo, hi), lo, hi)
+        if failure:
+            return IKResult(False, q, f"{failure} (with room behind the hitting angles)")
+        result = self.check(q, p, n, v_WRacket)
+        if not result.success:
+            return result
+        lo, hi = self.runway_bounds(result.q, result.qd)
+        short = np.maximum(lo - result.q, result.q - hi)
+        if np.any(short > 1e-6):
+            k = int(np.argmax(short))
+            return IKResult(False, result.q, f"joint {k + 1} lacks {short[k]:.3f} rad of room "
+                            f"behind it to gather {result.qd[k]:.2f} rad/s",
+                            result.position_error, result.normal_error, result.qd)
+        return result
+
+    def runway_bounds(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
+        """The joint bounds (lo, hi) that leave each joint 0.5 runway_time |qd| of room behind it
+        (IKConfig.runway_time) on the side it moves away from."""
+        need = 0.5 * self.config.runway_time * np.abs(qd)
+        lo = np.where(qd > 0.0, self.q_lo + need, self.q_lo)
+        hi = np.where(qd < 0.0, self.q_hi - need, self.q_hi)
+        return lo, hi
 
     def solve_from(self, p_WHit, n_WRacket, q_comfort, guesses, v_WRacket=None,
                    weights=None) -> IKResult:

@@ -123,3 +123,36 @@ def test_solve_from_tries_the_guesses_in_turn(ik):
     assert not far.success
     with pytest.raises(ConfigError, match="guess"):
         ik.solve_from(p, n, s.comfort, [])
+
+
+# A hit of the adaptive player (serve 1 of the default run, the travel-weighted IK): without the
+# runway check the IK put J6 at its bound while the hit swings it away at 4 rad/s, a state no motion
+# inside the limits reaches.
+_LOW_HIT = dict(
+    p=[0.18297379, -0.15892953, -0.68333584], n=[-0.17741125, -0.96654907, 0.1852246],
+    comfort=[0.16, -0.12, -0.03, 2.26, -2.6, -0.6, -0.53],
+    v=[-0.2776618, -1.51272118, 0.28989028],
+    weights=[0.17506696, 0.07934934, 0.02815189, 0.03223217, 0.00255076, 0.00255076, 0.00068889])
+
+
+def test_the_hitting_posture_leaves_each_joint_room_to_gather_its_speed():
+    h = _LOW_HIT
+    args = (h["p"], _unit(np.array(h["n"])), h["comfort"], h["comfort"])
+    bare = HittingIK(IKConfig(runway_time=0.0), scene=SceneConfig())
+    r0 = bare.solve(*args, v_WRacket=h["v"], weights=h["weights"])
+    assert r0.success
+    # at its bound, moving away from it
+    assert r0.q[5] == pytest.approx(bare.q_lo[5], abs=1e-4) and r0.qd[5] > 3.0
+    ik = HittingIK(IKConfig(), scene=SceneConfig())
+    r = ik.solve(*args, v_WRacket=h["v"], weights=h["weights"])
+    assert r.success, r.reason
+    need = 0.5 * ik.config.runway_time * np.abs(r.qd)
+    room = np.where(r.qd > 0.0, r.q - ik.q_lo, ik.q_hi - r.q)
+    assert np.all(room >= need - 1e-6)
+    p_WR, z_WR = ik.racket_pose(r.q)
+    assert np.max(np.abs(p_WR - h["p"])) <= 1.01 * ik.config.position_tolerance
+    # the bounds of that solve are not left behind: a plain solve has the whole range again
+    r2 = ik.solve(*args)
+    assert r2.success
+    assert ik._program.box.evaluator().lower_bound() == pytest.approx(ik.q_lo)
+
