@@ -351,7 +351,7 @@ class Segments:
         """Positions, velocities, accelerations (N, n) at the absolute times ts (N,)."""
         ts = np.asarray(ts, dtype=float)
         which = np.searchsorted([seg.t1 for seg in self.parts[:-1]], ts, side="right")
-        n = self.parts[0].alpha.shape[1]
+        n = np.size(self.parts[0].end()[0])
         out = tuple(np.empty((ts.size, n)) for _ in range(3))
         for i, seg in enumerate(self.parts):
             rows = which == i
@@ -359,3 +359,45 @@ class Segments:
                 for o, x in zip(out, seg.sample(ts[rows])):
                     o[rows] = x
         return out
+
+
+def with_cruise(seg: Segment, v_limit, ramp: float = 0.25) -> Segments | None:
+    """The segment's motion with a cruise for each joint whose quintic passes v_limit (n,) in speed,
+    or None if none does: such a joint ramps from its start state (velocity, acceleration) to a
+    constant speed over the first `ramp` share of the span (a quartic: Hermite velocity, ending at
+    zero acceleration), cruises, and ramps to its end state over the last share, the cruise speed
+    set by the joint's travel. The other joints keep their quintic (its restriction to each part is
+    the quintic of its states at the breakpoints). Three parts, each a quintic; position, velocity
+    and acceleration continuous. For a joint at rest at both ends the peak speed is 1/(1 - ramp)
+    times its mean (1.33 at 0.25) against the quintic's 1.875, for 1.5/(ramp (1 - ramp)) times
+    mean/T in acceleration (8.0) against 5.77."""
+    if not 0.0 < ramp < 0.5:
+        raise TrajectoryError(f"with_cruise: ramp must lie in (0, 0.5), got {ramp!r}")
+    T = seg.t1 - seg.t0
+    ts = np.linspace(seg.t0, seg.t1, 41)
+    v = np.abs(seg.sample(ts)[1])
+    fast = np.max(v, axis=0) > np.asarray(v_limit, dtype=float)
+    if not np.any(fast):
+        return None
+    (q0, v0, a0), (q1, v1, a1) = seg.at(seg.t0), seg.end()
+    tau = ramp * T
+    # Travel = v_c (T - tau) + tau (v0 + v1) / 2 + tau^2 (a0 - a1) / 12 (the Hermite ramps' areas).
+    v_c = (q1 - q0 - 0.5 * tau * (v0 + v1) - tau * tau * (a0 - a1) / 12.0) / (T - tau)
+    x_a = q0 + 0.5 * tau * (v0 + v_c) + tau * tau * a0 / 12.0
+    x_b = x_a + v_c * (T - 2.0 * tau)
+    ta, tb = seg.t0 + tau, seg.t1 - tau
+    (pa, va, aa), (pb, vb, ab) = seg.at(ta), seg.at(tb)
+    pa, va, aa = np.where(fast, x_a, pa), np.where(fast, v_c, va), np.where(fast, 0.0, aa)
+    pb, vb, ab = np.where(fast, x_b, pb), np.where(fast, v_c, vb), np.where(fast, 0.0, ab)
+    return Segments((Segment.make(seg.t0, ta, q0, v0, a0, pa, va, aa),
+                     Segment.make(ta, tb, pa, va, aa, pb, vb, ab),
+                     Segment.make(tb, seg.t1, pb, vb, ab, q1, v1, a1)))
+
+
+def speed_shapes(seg: Segment, v_limit, ramp: float) -> list:
+    """[seg], or [seg, seg with a cruise] (`with_cruise`) when seg runs a joint past v_limit (n,)
+    and ramp > 0 (ramp 0: the quintic alone). (Halving the ramp while the cruise is still too
+    fast, for up to four shapes, hit 131 instead of 130 of 200 biomimetic serves and 189 instead
+    of 190 adaptive ones: not kept.)"""
+    cruise = with_cruise(seg, v_limit, ramp) if ramp > 0.0 else None
+    return [seg] if cruise is None else [seg, cruise]

@@ -248,7 +248,8 @@ class AdaptiveStageMachine(StageMachine):
         if T <= 1e-3:
             return []
         a_f = thesis_final_acceleration(duration=T, p_i=q, v_i=qd, p_f=hit.q_hit, v_f=hit.qd_hit)
-        out = [Segments((Segment.make(t, hit.t_hit, q, qd, qdd, hit.q_hit, hit.qd_hit, a_f),))]
+        single = Segment.make(t, hit.t_hit, q, qd, qdd, hit.q_hit, hit.qd_hit, a_f)
+        out = [Segments((p,)) for p in self.shapes(single)]
         for T_s in stroke_durations(hit.q_hit, hit.qd_hit, self.limits.q_lo, self.limits.q_hi,
                                     a.stroke_duration, a.min_stroke):
             t_stroke = hit.t_hit - T_s
@@ -261,7 +262,8 @@ class AdaptiveStageMachine(StageMachine):
             a_f = thesis_final_acceleration(duration=T_s, p_i=q_b, v_i=0.0, p_f=hit.q_hit,
                                             v_f=hit.qd_hit)
             stroke = Segment.make(t_stroke, hit.t_hit, q_b, 0.0, 0.0, hit.q_hit, hit.qd_hit, a_f)
-            out.append(Segments((approach, stroke)))
+            out += [Segments((a_, s_)) for a_ in self.shapes(approach)
+                    for s_ in self.shapes(stroke)]
         return out
 
     def _table_clash(self, seg: Segment) -> str:

@@ -63,6 +63,13 @@ class StageMachineConfig:
     readapt_period, readapt_position: while preparing, the backswing is turned towards the latest
         prediction's hit again at most this often [s], when the predicted hitting point moved by
         more than this [m] (0 period: only at the first prediction, the thesis's preparation).
+    cruise_ramp: a hitting quintic (the biomimetic hitting stage, the adaptive approach and
+        stroke) that runs a joint past its speed limit is replaced, for that joint, by a ramp over
+        this share of the span at either end and a cruise between (quintic.with_cruise: its peak
+        speed 1.33x the joint's mean against the quintic's 1.875x, for 1.4x the peak acceleration).
+        The WAM's J1 (2.39 rad/s) bound most refusals of both players; with 0.25, of the first 200
+        serves of seed 0 the adaptive player hit 190 against 181 with quintics only. 0: the
+        thesis's quintics only.
     feasibility: what every segment is checked against before it runs (planning/limits.py).
     safety_margin, safety_lookahead: the safety stop (thesis 3.3.1): when the desired posture
         safety_lookahead [s] ahead would bring the arm's shapes closer than safety_margin [m] to
@@ -88,6 +95,7 @@ class StageMachineConfig:
     backswing: str = "hit"
     direct_when_late: bool = True
     follow_through: float = 0.12
+    cruise_ramp: float = 0.25
     prediction_dropout: float = 0.1
     readapt_period: float = 0.05
     readapt_position: float = 0.02
@@ -112,6 +120,9 @@ class StageMachineConfig:
                          follow_through=self.follow_through,
                          replan_position=self.replan_position, replan_time=self.replan_time,
                          replan_velocity=self.replan_velocity)
+        if not 0.0 <= self.cruise_ramp < 0.5:
+            raise ConfigError(f"StageMachineConfig.cruise_ramp must lie in [0, 0.5), got "
+                              f"{self.cruise_ramp!r}")
         if self.waiting not in ("central", "ready"):
             raise ConfigError(f"StageMachineConfig.waiting must be 'central' or 'ready', got "
                               f"{self.waiting!r}")
@@ -181,6 +192,7 @@ class AdaptiveConfig:
                               f"{self.target_attempts!r}")
         require_nonnegative("AdaptiveConfig", end_clearance=self.end_clearance,
                             z_below_end=self.z_below_end)
+
         require_positive("AdaptiveConfig", min_stroke=self.min_stroke, min_lead=self.min_lead,
                          coarse_step=self.coarse_step,
                          fine_step=self.fine_step,

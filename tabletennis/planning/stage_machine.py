@@ -56,7 +56,7 @@ from tabletennis.planning.planner import (PLANNED_HIT_SIZE, PlannedHit, Refusal,
 from tabletennis.planning.rest import fit_rest, rest_motion
 from tabletennis.planning.stages import Plan, Stage
 from tabletennis.planning.strokes import STROKES, WAITING_POSTURES, stroke_for
-from tabletennis.quintic import Segment, Segments, min_peak_final_acceleration
+from tabletennis.quintic import Segment, Segments, min_peak_final_acceleration, speed_shapes
 
 
 def _same_prediction(a, b) -> bool:
@@ -425,7 +425,12 @@ class StageMachine(LeafSystem):
                  t_start + self.config.hitting_duration(hit.t_hit - t_start))
         T = t_end - t
         a_f = min_peak_final_acceleration(T, q, qd, hit.q_hit, hit.qd_hit, a_i=qdd)
-        return Segment.make(t, t_end, q, qd, qdd, hit.q_hit, hit.qd_hit, a_f)
+        return self.shapes(Segment.make(t, t_end, q, qd, qdd, hit.q_hit, hit.qd_hit, a_f))[-1]
+
+    def shapes(self, seg: Segment) -> list:
+        """The quintic, and with a cruise if it runs a joint too fast (quintic.speed_shapes)."""
+        return speed_shapes(seg, self.feasibility.config.speed_fraction * self.limits.v_max,
+                            self.config.cruise_ramp)
 
     def _lateral(self, q, shift: float) -> np.ndarray:
         """Posture q with the base joint J1 turned by `shift`, kept inside the planner's J1 limits."""

@@ -241,3 +241,42 @@ def test_segment_follows_the_same_rule_in_absolute_time():
     q, qd, qdd = Segment.hold(0.0, np.arange(3.0)).at(5.0)
     np.testing.assert_array_equal(q, np.arange(3.0))
     assert not qd.any() and not qdd.any()
+
+
+def test_a_cruise_lowers_the_peak_speed_and_keeps_the_boundary_states():
+    from tabletennis.quintic import with_cruise
+    # joint 0 travels 1 rad from rest to 0.5 rad/s (a hit) in 0.4 s; joint 1 barely moves
+    q0, v0, a0 = np.zeros(2), np.array([0.2, 0.0]), np.array([1.0, 0.0])
+    q1, v1, a1 = np.array([1.0, 0.1]), np.array([0.5, 0.0]), np.array([-10.0, 0.0])
+    seg = Segment.make(0.0, 0.4, q0, v0, a0, q1, v1, a1)
+    assert with_cruise(seg, np.array([5.0, 5.0])) is None     # within the limit: unchanged
+    c = with_cruise(seg, np.array([2.0, 2.0]), 0.25)
+    ts = np.linspace(0.0, 0.4, 4001)
+    (q, v, a), (qc, vc, ac) = seg.sample(ts), c.sample(ts)
+    # the fast joint: cruise speed from its travel (the Hermite ramps' areas), below the quintic's
+    tau = 0.1
+    v_c = (1.0 - 0.5 * tau * (0.2 + 0.5) - tau * tau * (1.0 + 10.0) / 12.0) / (0.4 - tau)
+    assert np.max(np.abs(vc[:, 0])) == pytest.approx(v_c, rel=1e-3)
+    assert np.max(np.abs(vc[:, 0])) < 0.75 * np.max(np.abs(v[:, 0]))
+    # the slow joint keeps its quintic exactly
+    np.testing.assert_allclose(qc[:, 1], q[:, 1], atol=1e-12)
+    # the same boundary states, and continuous in position, velocity and acceleration
+    for got, want in zip(c.at(0.0), (q0, v0, a0)):
+        np.testing.assert_allclose(got, want, atol=1e-12)
+    for got, want in zip(c.end(), (q1, v1, a1)):
+        np.testing.assert_allclose(got, want, atol=1e-9)
+    for k in (0, 1):
+        for left, right in zip(c.parts[k].end(), c.parts[k + 1].at(c.parts[k].t1)):
+            np.testing.assert_allclose(left, right, atol=1e-9)
+
+
+
+def test_speed_shapes_add_a_cruise_only_when_the_quintic_is_too_fast():
+    from tabletennis.quintic import speed_shapes
+    seg = Segment.make(0.0, 0.4, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0)   # rest to rest: peak 4.69 rad/s
+    assert len(speed_shapes(seg, np.array([5.0]), 0.25)) == 1
+    assert len(speed_shapes(seg, np.array([4.0]), 0.0)) == 1      # the thesis's quintic only
+    two = speed_shapes(seg, np.array([3.5]), 0.25)
+    assert len(two) == 2 and two[0] is seg
+    ts = np.linspace(0.0, 0.4, 2001)                              # 1 / (0.75 x 0.4) = 3.33
+    assert np.max(np.abs(two[1].sample(ts)[1])) == pytest.approx(1.0 / 0.3, rel=1e-3)
