@@ -416,3 +416,35 @@ def test_a_refusal_mid_backswing_keeps_the_backswing_when_nothing_else_fits():
     new = sm._to_rest(0.06, Plan(backswing), "refused")
     assert new.segment is backswing and new.t_stage_start == 0.06
     assert sm.feasibility.check(new.segment) == ""
+
+
+def test_a_hitting_quintic_too_fast_for_j1_is_run_with_a_cruise_within_the_limit():
+    from dataclasses import replace
+
+    stroke = stroke_for(P_HIT)
+    # J1 turns 0.45 rad from the backswing to the hit (0.5 rad/s there) in the 0.35 s hitting
+    # stage: the quintic peaks at 2.12 rad/s, the cruise at 1.60; plans may use 0.95 x 2.0.
+    shift = stroke.backswing[0] + 0.45 - (stroke.comfort[0] + 0.01 * P_HIT[0])
+
+    class FarPlanner(StubPlanner):
+        limits = replace(LIMITS, v_max=np.full(7, 2.0), tau_max=np.full(7, np.inf))
+
+        def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None):
+            hit = super().plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
+            return replace(hit, q_hit=hit.q_hit + np.array([shift, 0, 0, 0, 0, 0, 0]))
+
+    for ramp, expected in ((0.0, Stage.AWAITING), (0.25, Stage.HITTING)):
+        sm, ctx = _machine(FarPlanner(), adapt_lateral=False, cruise_ramp=ramp,
+                           prepare_early=True)
+        _predict(sm, ctx, 3.0)
+        for t in np.arange(0.8, 2.65, 0.05):          # the backswing, reached at rest
+            _tick(sm, ctx, t)
+        assert _desired(sm, ctx)[0][0] == pytest.approx(stroke.backswing[0], abs=1e-3)
+        assert _tick(sm, ctx, 2.65) is expected, sm.plan(ctx).last_reason
+    assert "joint 1" not in sm.plan(ctx).last_reason
+    peak = 0.0
+    for t in np.arange(2.652, 3.0, 0.002):
+        _tick(sm, ctx, t)
+        peak = max(peak, float(np.max(np.abs(_desired(sm, ctx)[1]))))
+    assert 1.5 < peak <= 0.95 * 2.0
+    assert _desired(sm, ctx)[0][0] == pytest.approx(sm.plan(ctx).hit.q_hit[0], abs=1e-2)
