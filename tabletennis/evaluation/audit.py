@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tabletennis.config import require_positive
+from tabletennis.frames import HittingPlaneConfig
 from tabletennis.planning.planner import HitPlanner, PlannedHit
 from tabletennis.planning.strategy import Target
 from tabletennis.planning.strokes import STROKES
@@ -79,9 +80,13 @@ def _targets(planner: HitPlanner) -> list[Target]:
     return [Target(np.array([x, y, top]), z_net) for x, y in cfg.targets_xy]
 
 
-def audit_serve(serve, planner: HitPlanner, waiting_posture, config: AuditConfig | None = None
-                ) -> dict:
-    """The bound of the module docstring for one `Serve` (world/launcher.py)."""
+def audit_serve(serve, planner: HitPlanner, waiting_posture, config: AuditConfig | None = None,
+                plane: HittingPlaneConfig | None = None) -> dict:
+    """The bound of the module docstring for one `Serve` (world/launcher.py). plane: the bound for
+    a player that meets every ball on this fixed hitting plane (the biomimetic): the one candidate
+    is where the ball first crosses it after its bounce (to within 1 ms of flight), and a crossing
+    outside the plane's accepted part is out of that player's reach ("outside the plane's
+    window")."""
     config = config or AuditConfig()
     model, scene = planner.model, planner.model.scene
     res = model.simulate(serve.launch, serve.launch.t + 3.0, planes=(), record=True,
@@ -94,7 +99,14 @@ def audit_serve(serve, planner: HitPlanner, waiting_posture, config: AuditConfig
     t_b = bounces[0].t
     later = [i.t for i in res.impacts if i.t > t_b + 1e-6]
     t_end = min([res.path.t_end] + later)
-    times = np.arange(t_b + 1e-3, t_end, config.step)
+    times = np.arange(t_b + 1e-3, t_end, config.step if plane is None else 1e-3)
+    if plane is not None and times.size:
+        y = res.path.sample(times)[0][:, 1]
+        k = np.flatnonzero(y >= plane.y)
+        times = times[k[:1]]
+        if times.size and not plane.contains(res.path.sample(times)[0][0]):
+            out["binding"] = "outside the plane's window"
+            return out
     if times.size == 0:
         out["binding"] = "outside the region"
         return out

@@ -25,7 +25,8 @@ step), never from inside the player. Row fields (all SI, world frame):
     began), max_joint_speed_ratio and max_joint_torque_ratio (largest |v| / v_max and |tau| / tau_max
     over the episode, any joint), arm_table_depth_m and racket_link_depth_m (how deep the arm went
     into the table and the blade into the arm's links, on the geometry: contacts.py; 0 when clear),
-    safety_stops, audit (serves not hit: whether any motion could have returned it, audit.py),
+    safety_stops, audit (serves not hit: whether any motion could have returned it, audit.py;
+    audit_plane for the biomimetic player: whether any could have on its fixed hitting plane),
     serve (the launch state, and the reference model's crossings of the robot's end
     plane and of the hitting plane), sim_s, wall_s.
 
@@ -99,6 +100,9 @@ class Session:
         self.world = world = World(scenario.world, meshcat=meshcat, publish_period=publish_period)
         b = world.builder
         self.player = PLAYERS[player](b, world, scenario, strategy=strategy)
+        #: The player meets every ball on the fixed hitting plane: its serves not hit are also
+        #: audited on that plane (audit_plane).
+        self.fixed_plane = player == "biomimetic"
         sm = self.player.stage_machine
         h = world.ball_readout_step or 2e-3
         self.log_period = h
@@ -171,8 +175,14 @@ class Session:
             row["reason"] = f"{why} (then the ball met the racket with no stroke planned)"
             row["on_court"] = False
         row["safety_stops"] = int(sm.plan(smc).safety_stops)
+        audit = cfg.audit and row["result"] != Result.HIT.value
         row["audit"] = (audit_serve(serve, self.player.planner, self.player.waiting_posture)
-                        if cfg.audit and row["result"] != Result.HIT.value else None)
+                        if audit else None)
+        if self.fixed_plane:
+            row["audit_plane"] = (audit_serve(serve, self.player.planner,
+                                              self.player.waiting_posture,
+                                              plane=self.scenario.planner.plane)
+                                  if audit else None)
         crossing = predict_crossing(serve.launch, world.ball_model, self.scenario.planner.plane)
         row["serve"]["p_WHittingPlane"] = None if crossing is None else _list(crossing.p_WHit)
         row["sim_s"] = round(world.time, 6)

@@ -100,6 +100,13 @@ def summary(rows: list[dict], *, wall_s: float | None = None, workers: int = 1) 
                                            for r in ok) / n) if n else 0.0,
         "unreachable_binding": dict(Counter(r["audit"]["binding"] for r in ok
                                             if r.get("audit") and not r["audit"]["reachable"])),
+        # The same on the fixed hitting plane (the biomimetic player's rows only).
+        "unreachable_at_plane_rate": (sum(bool(r.get("audit_plane"))
+                                          and not r["audit_plane"]["reachable"] for r in ok) / n
+                                      if n and any("audit_plane" in r for r in ok) else None),
+        "unreachable_at_plane_binding": dict(Counter(
+            r["audit_plane"]["binding"] for r in ok
+            if r.get("audit_plane") and not r["audit_plane"]["reachable"])),
         "wall_s_per_serve": wall_s / n if n else None,
         "refusal_reasons": dict(Counter(reason_kind(r.get("reason")) for r in refused)),
         "first_touch": dict(Counter(r.get("first_touch") for r in hits)),
@@ -144,6 +151,9 @@ def table(s: dict, *, true_state: bool = False) -> str:
              f"{'no motion could return (audit)':34s} {pct(s.get('unreachable_rate')):>10s}",
              f"{'not hit, reachable (ours to fix)':34s} "
              f"{pct(s.get('not_hit_but_reachable_rate')):>10s}"]
+    if s.get("unreachable_at_plane_rate") is not None:
+        lines.append(f"{'none could, on the fixed plane':34s} "
+                     f"{pct(s['unreachable_at_plane_rate']):>10s}")
     if s.get("error_rows"):
         lines.append(f"{'error rows':34s} {s['error_rows']:>10d}")
     if s.get("wall_s_per_serve") is not None:

@@ -56,3 +56,20 @@ def test_a_ball_that_never_bounces_on_the_robots_half_is_unreachable(session):
     verdict = audit_serve(fake, session.player.planner, session.player.waiting_posture)
     assert not verdict["reachable"]
     assert verdict["binding"] == "no bounce on the robot's half"
+
+
+def test_on_the_fixed_plane_the_one_candidate_is_the_crossing_and_the_window_bounds_it(session):
+    from dataclasses import replace
+    plane = session.scenario.planner.plane
+    serve = session.launcher.serve(0)
+    at_plane = audit_serve(serve, session.player.planner, session.player.waiting_posture,
+                           plane=plane)
+    # serve 0 (which both players return): the hit where the ball crosses the plane (1 ms of flight)
+    assert at_plane["candidates"] == 1 and at_plane["reachable"]
+    assert at_plane["p_WHit"][1] == pytest.approx(plane.y, abs=0.01)
+    # The same crossing outside a window that excludes it: out of a fixed-plane player's reach.
+    x = at_plane["p_WHit"][0]
+    narrow = replace(plane, x_range=(x + 0.5, x + 0.6))
+    verdict = audit_serve(serve, session.player.planner, session.player.waiting_posture,
+                          plane=narrow)
+    assert not verdict["reachable"] and verdict["binding"] == "outside the plane's window"
