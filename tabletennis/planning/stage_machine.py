@@ -360,13 +360,9 @@ class StageMachine(LeafSystem):
         return self._rest_motion(t0, q1, qd1, 0.0, self.clearance.lift(q1), ft), why
 
     def _can_stop(self, hit: PlannedHit) -> str:
-        """'' if the arm can come to rest after the hit inside its limits (`_follow_through`), else
-        why. A hit with a second of travel left on every joint at its hitting speed is not
-        checked."""
-        lim = self.limits
-        room = np.where(hit.qd_hit > 0, lim.q_hi - hit.q_hit, hit.q_hit - lim.q_lo)
-        if np.all(room >= np.abs(hit.qd_hit) * 1.0):
-            return ""
+        """'' if the arm can come to rest after the hit inside its limits and clear of the table
+        (`_follow_through`), else why. (Hits with a second of travel left on every joint were once
+        not checked: that skipped the table too.)"""
         why = self._follow_through(hit.t_hit, hit.q_hit, hit.qd_hit)[1]
         return f"the follow-through: {why}" if why else ""
 

@@ -448,3 +448,20 @@ def test_a_hitting_quintic_too_fast_for_j1_is_run_with_a_cruise_within_the_limit
         peak = max(peak, float(np.max(np.abs(_desired(sm, ctx)[1]))))
     assert 1.5 < peak <= 0.95 * 2.0
     assert _desired(sm, ctx)[0][0] == pytest.approx(sm.plan(ctx).hit.q_hit[0], abs=1e-2)
+
+
+def test_a_hit_whose_follow_through_meets_the_table_cannot_stop_even_with_room_on_every_joint():
+    """The hit of serve 64 of the replayed measured serves: every joint has more than a second of
+    travel left at its hitting speed, and every way to rest after it brings link 6 within its
+    margin of the table. It was once accepted unchecked, and the arm touched the table (4 mm)."""
+    from tabletennis.planning.planner import HitPlanner
+
+    sm = StageMachine(HitPlanner(PlannerConfig(), model=thesis_model()), StageMachineConfig())
+    q = np.array([-0.43628, 0.20985, -0.87276, 1.44342, -3.44252, -0.62446, -1.36689])
+    qd = np.array([0.55177, 0.62478, 3.09420, 0.24675, 2.46793, 0.29480, 0.0])
+    room = np.where(qd > 0, sm.limits.q_hi - q, q - sm.limits.q_lo)
+    assert np.all(room >= np.abs(qd))
+    hit = PlannedHit(1.1, np.zeros(3), np.zeros(3), q, qd, np.zeros(3), np.array([0, -1.0, 0]),
+                     np.zeros(3), Target(np.array([0, -2.5, -0.9]), -0.55), StrokeKind.FOREHAND, 0)
+    why = sm._can_stop(hit)
+    assert why.startswith("the follow-through") and "table" in why
