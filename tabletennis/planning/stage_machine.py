@@ -490,7 +490,11 @@ class StageMachine(LeafSystem):
             j = int(np.argmax(np.maximum(lim.q_lo - q_next, q_next - lim.q_hi)))
             why = f"joint {j + 1} would pass its position limit ({q_next[j]:+.3f} rad)"
         elif round(t / c.period) % max(1, round(c.safety_period / c.period)) == 0:
-            q_ahead = plan.segment.at(t + c.safety_lookahead)[0]
+            # A stroke is looked at up to its end only: the follow-through (planned clear of the
+            # table) runs after it, not the stroke's extrapolation (serve 704: a false stop).
+            ahead = t + c.safety_lookahead
+            q_ahead = plan.segment.at(min(ahead, plan.segment.t1) if stage is Stage.HITTING
+                                      else ahead)[0]
             distance = self.clearance.distance(q_ahead, within=c.safety_margin)
             if distance < c.safety_margin:
                 why = (f"the arm would come within {1000 * distance:.0f} mm of the table "

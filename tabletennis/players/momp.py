@@ -21,7 +21,7 @@ Nothing here decides anything.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from pydrake.systems.framework import DiagramBuilder
 
@@ -114,7 +114,11 @@ def add_momp_player(builder: DiagramBuilder, world, scenario: Scenario, *, strat
     if strategy is None:
         strategy = scenario_strategy(scenario)
     planner = HitPlanner(scenario.planner, model=world.ball_model, strategy=strategy)
-    sm = builder.AddSystem(MompStageMachine(planner, library, scenario.planner.stages, cfg,
+    # The meta-parameters' search judges hits by the analytic motions to them; the mixture's
+    # motion has no cruise, so the search uses quintics only (with the cruise it chose hits only
+    # a cruise reaches: of the first 200 serves, 99 hit against 105 without).
+    stages = replace(scenario.planner.stages, cruise_ramp=0.0)
+    sm = builder.AddSystem(MompStageMachine(planner, library, stages, cfg,
                                             scenario.planner.adaptive, rest=rest))
     sm.set_name("momp_stage_machine")
     path = sm.chooser.uses_path
