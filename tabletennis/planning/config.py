@@ -64,9 +64,10 @@ class StageMachineConfig:
         prediction's hit again at most this often [s], when the predicted hitting point moved by
         more than this [m] (0 period: only at the first prediction, the thesis's preparation).
     cruise_ramp: a hitting quintic (the biomimetic hitting stage, the adaptive approach and
-        stroke) that runs a joint past its speed limit is replaced, for that joint, by a ramp over
-        this share of the span at either end and a cruise between (quintic.with_cruise: its peak
-        speed 1.33x the joint's mean against the quintic's 1.875x, for 1.4x the peak acceleration).
+        stroke) that runs a joint past its speed limit gets, for that joint, a ramp over this
+        share of the span at either end and a cruise between (quintic.with_cruise: its peak speed
+        1.33x the joint's mean against the quintic's 1.875x, for 1.4x the peak acceleration); the
+        biomimetic hitting stage runs it, the adaptive search tries both shapes.
         The WAM's J1 (2.39 rad/s) bound most refusals of both players; with 0.25, of the first 200
         serves of seed 0 the adaptive player hit 190 against 181 with quintics only. 0: the
         thesis's quintics only.
@@ -192,10 +193,8 @@ class AdaptiveConfig:
                               f"{self.target_attempts!r}")
         require_nonnegative("AdaptiveConfig", end_clearance=self.end_clearance,
                             z_below_end=self.z_below_end)
-
         require_positive("AdaptiveConfig", min_stroke=self.min_stroke, min_lead=self.min_lead,
-                         coarse_step=self.coarse_step,
-                         fine_step=self.fine_step,
+                         coarse_step=self.coarse_step, fine_step=self.fine_step,
                          z_clearance=self.z_clearance, stroke_duration=self.stroke_duration,
                          min_approach=self.min_approach, miss_tolerance=self.miss_tolerance,
                          retry_period=self.retry_period)
