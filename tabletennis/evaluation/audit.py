@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tabletennis.ball.model import PlaneCrossing
 from tabletennis.config import require_positive
 from tabletennis.frames import HittingPlaneConfig
 from tabletennis.planning.planner import HitPlanner, PlannedHit
@@ -84,12 +85,13 @@ def audit_serve(serve, planner: HitPlanner, waiting_posture, config: AuditConfig
                 plane: HittingPlaneConfig | None = None) -> dict:
     """The bound of the module docstring for one `Serve` (world/launcher.py). plane: the bound for
     a player that meets every ball on this fixed hitting plane (the biomimetic): the one candidate
-    is where the ball first crosses it after its bounce (to within 1 ms of flight), and a crossing
-    outside the plane's accepted part is out of that player's reach ("outside the plane's
-    window")."""
+    is where the ball first crosses it after its bounce (located by the flight's own events), and
+    a crossing outside the plane's accepted part is out of that player's reach ("outside the
+    plane's window")."""
     config = config or AuditConfig()
     model, scene = planner.model, planner.model.scene
-    res = model.simulate(serve.launch, serve.launch.t + 3.0, planes=(), record=True,
+    planes = () if plane is None else (PlaneCrossing("plane", 1, plane.y),)
+    res = model.simulate(serve.launch, serve.launch.t + 3.0, planes=planes, record=True,
                          stop_on=("floor",))
     bounces = [i for i in res.impacts if i.surface == "table" and scene.on_robot_half(i.p)]
     out = {"reachable": False, "binding": "no bounce on the robot's half", "candidates": 0,
@@ -99,14 +101,14 @@ def audit_serve(serve, planner: HitPlanner, waiting_posture, config: AuditConfig
     t_b = bounces[0].t
     later = [i.t for i in res.impacts if i.t > t_b + 1e-6]
     t_end = min([res.path.t_end] + later)
-    times = np.arange(t_b + 1e-3, t_end, config.step if plane is None else 1e-3)
-    if plane is not None and times.size:
-        y = res.path.sample(times)[0][:, 1]
-        k = np.flatnonzero(y >= plane.y)
-        times = times[k[:1]]
-        if times.size and not plane.contains(res.path.sample(times)[0][0]):
+    if plane is None:
+        times = np.arange(t_b + 1e-3, t_end, config.step)
+    else:
+        cross = [c for c in res.crossings if t_b < c.t < t_end and c.v[1] > 0.0][:1]
+        if cross and not plane.contains(cross[0].p):
             out["binding"] = "outside the plane's window"
             return out
+        times = np.array([c.t for c in cross])
     if times.size == 0:
         out["binding"] = "outside the region"
         return out

@@ -262,8 +262,8 @@ class AdaptiveStageMachine(StageMachine):
             a_f = thesis_final_acceleration(duration=T_s, p_i=q_b, v_i=0.0, p_f=hit.q_hit,
                                             v_f=hit.qd_hit)
             stroke = Segment.make(t_stroke, hit.t_hit, q_b, 0.0, 0.0, hit.q_hit, hit.qd_hit, a_f)
-            out += [Segments((a_, s_)) for a_ in self.shapes(approach)
-                    for s_ in self.shapes(stroke)]
+            strokes = self.shapes(stroke)
+            out += [Segments((a_, s_)) for a_ in self.shapes(approach) for s_ in strokes]
         return out
 
     def _table_clash(self, seg: Segment) -> str:

@@ -64,7 +64,7 @@ def test_on_the_fixed_plane_the_one_candidate_is_the_crossing_and_the_window_bou
     serve = session.launcher.serve(0)
     at_plane = audit_serve(serve, session.player.planner, session.player.waiting_posture,
                            plane=plane)
-    # serve 0 (which both players return): the hit where the ball crosses the plane (1 ms of flight)
+    # serve 0 (which both players return): the hit where the ball crosses the plane
     assert at_plane["candidates"] == 1 and at_plane["reachable"]
     assert at_plane["p_WHit"][1] == pytest.approx(plane.y, abs=0.01)
     # The same crossing outside a window that excludes it: out of a fixed-plane player's reach.
