@@ -54,9 +54,10 @@ from tabletennis.planning.limits import Feasibility
 from tabletennis.planning.planner import (PLANNED_HIT_SIZE, PlannedHit, Refusal,
                                           first_acceptable)
 from tabletennis.planning.rest import fit_rest, rest_motion
+from tabletennis.planning.safety import safety_stop
 from tabletennis.planning.stages import Plan, Stage
 from tabletennis.planning.strokes import STROKES, WAITING_POSTURES, stroke_for
-from tabletennis.quintic import Segment, Segments, min_peak_final_acceleration, speed_shapes
+from tabletennis.quintic import Segment, min_peak_final_acceleration, speed_shapes
 
 
 def _same_prediction(a, b) -> bool:
@@ -475,41 +476,9 @@ class StageMachine(LeafSystem):
                            fallback=fallback)
 
     def guard(self, t: float, stage: Stage, plan: Plan) -> tuple[Stage, Plan]:
-        """The safety stop (thesis 3.3.1; StageMachineConfig.safety_margin, safety_lookahead,
-        safety_period): if the next desired posture puts a joint past the model's position limits
-        (checked every update), or the one safety_lookahead ahead brings the arm's shapes within the
-        margin of the table (every safety_period), the arm stops, lifts the blade and returns to
-        rest (the finishing stage: no new stroke starts until it is there)."""
-        c = self.config
-        if t < plan.stop_until:
-            return stage, plan
-        q_next = plan.segment.at(t + c.period)[0]
-        lim = self.clearance.limits   # the model's own limits (the planner plans inside them)
-        why = ""
-        if np.any(q_next < lim.q_lo - 1e-6) or np.any(q_next > lim.q_hi + 1e-6):
-            j = int(np.argmax(np.maximum(lim.q_lo - q_next, q_next - lim.q_hi)))
-            why = f"joint {j + 1} would pass its position limit ({q_next[j]:+.3f} rad)"
-        elif round(t / c.period) % max(1, round(c.safety_period / c.period)) == 0:
-            # A stroke is looked at up to its end only: the follow-through (planned clear of the
-            # table) runs after it, not the stroke's extrapolation (serve 704: a false stop).
-            ahead = t + c.safety_lookahead
-            q_ahead = plan.segment.at(min(ahead, plan.segment.t1) if stage is Stage.HITTING
-                                      else ahead)[0]
-            distance = self.clearance.distance(q_ahead, within=c.safety_margin)
-            if distance < c.safety_margin:
-                why = (f"the arm would come within {1000 * distance:.0f} mm of the table "
-                       f"(margin {1000 * c.safety_margin:.0f} mm)")
-        if not why:
-            return stage, plan
-        q, qd, qdd = plan.segment.at(t)
-        reason = f"safety stop at t = {t:.3f} s: {why}"
-        up = self._rest_motion(t, q, qd, qdd, self.clearance.lift(q), self.config.period)
-        back = self._rest_motion(up.t1, *up.end(), self.rest, self.config.return_duration)
-        seg = Segments(tuple(getattr(up, "parts", (up,))) + tuple(getattr(back, "parts", (back,))))
-        return Stage.FINISHING, replace(plan, segment=seg, t_stage_start=t, hit=None,
-                                        safety_stops=plan.safety_stops + 1, stop_until=seg.t1,
-                                        last_reason=reason,
-                                        refused=(plan.refused + ((t, reason),))[-32:])
+        """The safety stop (thesis 3.3.1; planning/safety.py) on the plan about to run."""
+        return safety_stop(t, stage, plan, config=self.config, clearance=self.clearance,
+                           rest=self.rest, rest_motion=self._rest_motion)
 
     def _refuse(self, t: float, plan: Plan, t_hit: float, reason: str, stage: Stage) -> Plan:
         plan = replace(plan, refused_t_hit=t_hit, refusals=plan.refusals + 1,
