@@ -55,23 +55,37 @@ class AuditConfig:
         require_positive("AuditConfig", first_prediction=self.first_prediction, step=self.step)
 
 
+def _rest_to_rest(D: np.ndarray, V: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """The bang-bang time from rest to rest over D >= 0 under |v| <= V, |a| <= A."""
+    return np.where(D <= V * V / A, 2.0 * np.sqrt(np.maximum(D, 0.0) / A), D / V + V / A)
+
+
 def min_time(d: np.ndarray, v1: np.ndarray, v_max: np.ndarray, a_max: np.ndarray) -> np.ndarray:
-    """Per joint, a lower bound on the time from rest to displacement d with velocity v1 under
-    |v| <= v_max, |a| <= a_max (all (n,)): the bang-bang profile (accelerate, cruise at v_max if
-    reached, then change to v1) when v1 can be reached within d, else the time to reach |v1| or
-    to cover |d| from rest, whichever is longer."""
+    """Per joint, the least time from rest to displacement d with velocity v1 under |v| <= v_max,
+    |a| <= a_max (all (n,)), the double integrator's time-optimal (bang-bang) profile:
+
+    - v1 along d and reachable within it: accelerate, cruise at v_max if reached, change to v1;
+    - v1 against d: on past d to rest, then back, accelerating to |v1| over the last
+      v1^2 / 2 a_max (the swing a stroke's run-up needs when the hit turns a joint back the way it
+      came);
+    - v1 along d but too fast to reach within it: back first, by what the run-up to v1 lacks.
+
+    (Before 2026-12-21 the last two cases took max(|v1| / a_max, sqrt(|d| / a_max)), which ignores
+    the speed limit: J1's 1.3 rad to a backhand hit came out at 0.09 s against the 0.55 s its
+    2.39 rad/s allow, and the audit called such serves reachable.)"""
     d, v1 = np.asarray(d, float), np.asarray(v1, float)
     s = np.where(d != 0.0, np.sign(d), np.sign(v1))
     s = np.where(s == 0.0, 1.0, s)
     D, w = s * d, s * v1                      # distance >= 0 along the motion; w: final velocity
     A, V = a_max, v_max
-    ok = (w >= 0.0) & (D >= w * w / (2.0 * A))
+    run_up = w * w / (2.0 * A)                # distance to reach |w| from rest
+    ok = (w >= 0.0) & (D >= run_up)
     vp = np.sqrt(np.maximum(A * D + 0.5 * w * w, 0.0))
     t_peak = vp / A + (vp - w) / A
     cruise = V / A + (V - w) / A + (D - (V * V / (2.0 * A) + (V * V - w * w) / (2.0 * A))) / V
     t_ok = np.where(vp <= V, t_peak, cruise)
-    t_lb = np.maximum(np.abs(v1) / A, np.sqrt(np.abs(d) / A))
-    return np.where(ok, t_ok, t_lb)
+    back = _rest_to_rest(np.where(w >= 0.0, run_up - D, D + run_up), V, A) + np.abs(w) / A
+    return np.where(ok, t_ok, back)
 
 
 def _targets(planner: HitPlanner) -> list[Target]:

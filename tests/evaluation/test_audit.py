@@ -21,6 +21,22 @@ def test_min_time_is_the_bang_bang_time():
     # Symmetric in direction.
     assert min_time(np.array([-0.1]), np.array([-0.5]), V, A)[0] == pytest.approx(
         min_time(np.array([0.1]), np.array([0.5]), V, A)[0])
+    # A final velocity against the displacement: on past it to rest (d + v^2 / 2A = 1.05 at a
+    # cruise: 1.05 / V + V / A), then back up to the speed (|v| / A).
+    assert min_time(np.array([1.0]), np.array([-1.0]), V, A)[0] == pytest.approx(
+        1.05 / 2.0 + 2.0 / 10.0 + 1.0 / 10.0)
+    # A final speed too high to reach within d: back by what the run-up lacks (0.2 - 0.05 = 0.15,
+    # rest to rest in 2 sqrt(0.15 / A)), then accelerate through.
+    assert min_time(np.array([0.05]), np.array([2.0]), V, A)[0] == pytest.approx(
+        2.0 * np.sqrt(0.015) + 0.2)
+
+
+def test_min_time_never_beats_the_speed_limit():
+    rng = np.random.default_rng(1)
+    V, A = np.full(7, 2.39), np.full(7, 150.0)
+    for _ in range(200):
+        d, v1 = rng.uniform(-2.0, 2.0, 7), rng.uniform(-2.3, 2.3, 7)
+        assert np.all(min_time(d, v1, V, A) >= np.abs(d) / V - 1e-12)
 
 
 def test_no_quintic_within_the_limits_is_quicker_than_the_bound():
