@@ -39,6 +39,9 @@ class StageMachineConfig:
     replan_cutoff: no re-planning closer than this to the predicted impact (100 ms, thesis 2.3.1).
     replan_position / replan_time / replan_velocity: a prediction that moved by more than these
         (m, s, m/s) counts as changed.
+    replan_attempts: the strategy draws a re-plan tries after the stroke's own target; after a
+        re-plan failed, the next ones (one a 60 Hz frame) try the own target only (serve 130 of
+        a biomimetic run: 60 re-plans of 4 failing hit solves each took 4.7 s of wall time).
     adapt_lateral: turn the stroke's backswing and finish about the base joint J1 by as much as the
         predicted hit's J1 differs from the comfort posture's (the thesis's preparation stage: "the
         amplitude of the lateral displacements ... depends on the ball's flight direction", section
@@ -58,6 +61,12 @@ class StageMachineConfig:
     follow_through: after the hit the arm's motion goes on for this long [s] at its hitting
         velocity, decelerated to rest and time-scaled ('hit' backswings and the adaptive player;
         the thesis's strokes go to their fixed finishing postures).
+    prepare_by_time: the preparation aims its backswing at the first of the hit's postures (the
+        arm's IK branches from every stroke's comfort posture: HitPlanner.branch_plans) whose
+        backswing is reached by the hitting stage's start, else at the one reached soonest; a
+        re-aim never makes the backswing end later than that; the hitting stage's and the direct
+        hit's searches try those postures too. False: the stroke's own posture only (the
+        thesis's).
     prediction_dropout: the preparation stage goes on through a gap in the predictions this long
         (the predictor withholds a frame now and then) before it returns to rest.
     readapt_period, readapt_position: while preparing, the backswing is turned towards the latest
@@ -90,6 +99,7 @@ class StageMachineConfig:
     replan_position: float = 0.002
     replan_time: float = 0.002
     replan_velocity: float = 0.02
+    replan_attempts: int = 3
     adapt_lateral: bool = True
     prepare_early: bool = True
     waiting: str = "central"
@@ -97,6 +107,7 @@ class StageMachineConfig:
     direct_when_late: bool = True
     follow_through: float = 0.12
     cruise_ramp: float = 0.25
+    prepare_by_time: bool = True
     prediction_dropout: float = 0.1
     readapt_period: float = 0.05
     readapt_position: float = 0.02
@@ -121,6 +132,10 @@ class StageMachineConfig:
                          follow_through=self.follow_through,
                          replan_position=self.replan_position, replan_time=self.replan_time,
                          replan_velocity=self.replan_velocity)
+        if (isinstance(self.replan_attempts, bool) or not isinstance(self.replan_attempts, int)
+                or self.replan_attempts < 0):
+            raise ConfigError(f"StageMachineConfig.replan_attempts must be an integer >= 0, got "
+                              f"{self.replan_attempts!r}")
         if not 0.0 <= self.cruise_ramp < 0.5:
             raise ConfigError(f"StageMachineConfig.cruise_ramp must lie in [0, 0.5), got "
                               f"{self.cruise_ramp!r}")
@@ -217,8 +232,10 @@ class PlannerConfig:
     stages: StageMachineConfig = field(default_factory=StageMachineConfig)
     adaptive: AdaptiveConfig = field(default_factory=AdaptiveConfig)
     # If the strategy's target cannot be played, up to target_attempts - 1 fresh draws for the same
-    # ball are tried before it is refused (a player aims elsewhere rather than let a ball go).
-    target_attempts: int = 3
+    # ball are tried before it is refused (a player aims elsewhere rather than let a ball go). 8:
+    # of the first 200 serves of seed 0, high balls the biomimetic player refused with 3 draws
+    # (no return, or IK joint speeds) were hit with 8 (with the IK branches: 130 -> 137 hits).
+    target_attempts: int = 8
 
     def __post_init__(self) -> None:
         if (isinstance(self.target_attempts, bool) or not isinstance(self.target_attempts, int)

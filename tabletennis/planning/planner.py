@@ -103,10 +103,15 @@ def same_target(a: Target, b: Target) -> bool:
     return bool(np.array_equal(a.p_WTarget, b.p_WTarget) and a.z_net == b.z_net)
 
 
-def distinct_targets(strategy, ball_index: int, attempts: int) -> Iterator[Target]:
+def distinct_targets(strategy, ball_index: int, attempts: int,
+                     first: Target | None = None) -> Iterator[Target]:
     """The strategy's first `attempts` draws for a ball, a target already drawn left out (the same
-    target plans the same again; with 18 targets x net heights, repeats are common)."""
+    target plans the same again; with 18 targets x net heights, repeats are common); `first`
+    before them all (a stroke's re-plan keeps its target while it can)."""
     drawn: list[Target] = []
+    if first is not None:
+        drawn.append(first)
+        yield first
     for attempt in range(attempts):
         target = strategy.choose(ball_index, attempt)
         if not any(same_target(target, o) for o in drawn):
@@ -183,7 +188,9 @@ class HitPlanner:
 
     def candidates(self, t_hit: float, p_WHit, v_WHit, ball_index: int,
                    q_guess=None, stroke: StrokeKind | None = None, near=None,
-                   window: bool = True) -> Iterator[PlannedHit | Refusal]:
+                   window: bool = True, branches: bool = False,
+                   target: Target | None = None, attempts: int | None = None
+                   ) -> Iterator[PlannedHit | Refusal]:
         """One plan or refusal per strategy draw for the ball's prediction (at most
         target_attempts; a single refusal when the prediction itself cannot be played). stroke:
         the stroke already chosen for this ball (kept near its region, strokes.stroke_for). near:
@@ -191,7 +198,12 @@ class HitPlanner:
         towards there instead (each joint weighted by its travel time, 1 / v_max^2): the least
         motion to the hit, for a caller whose check the first refused. window: refuse a crossing
         outside the hitting plane's accepted area (HittingPlaneConfig.x_range, z_range); False for
-        the re-plan of a stroke under way, which follows its ball wherever the arm can reach it."""
+        the re-plan of a stroke under way, which follows its ball wherever the arm can reach it.
+        branches: then the same hit with the IK started from each other stroke's comfort posture
+        (`branch_plans`). target: tried before the draws (a re-plan's own; in a 200-serve
+        biomimetic run with 8 draws a ball, re-plans that walked the draws up to the stroke's
+        own on every 60 Hz frame made a serve take up to 11 s). attempts: the number of draws
+        after it (PlannerConfig.target_attempts if None; 0: `target` alone)."""
         p = np.asarray(p_WHit, dtype=float)
         v = np.asarray(v_WHit, dtype=float)
         if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v)) and np.isfinite(t_hit)):
@@ -201,13 +213,36 @@ class HitPlanner:
             yield Refusal(f"hitting point {np.round(p, 3)} is outside the hitting plane's "
                           f"x {self.plane.x_range}, z {self.plane.z_range}")
             return
-        for target in distinct_targets(self.strategy, ball_index, self.target_attempts):
+        for target in distinct_targets(self.strategy, ball_index,
+                                       self.target_attempts if attempts is None else attempts,
+                                       first=target):
             planned = self.plan_for(target, t_hit, p, v, ball_index, q_guess, stroke=stroke)
             yield planned
             if near is not None and planned.solution is not None:
                 yield self.plan_for(target, t_hit, p, v, ball_index, near, comfort=near,
                                     weights=1.0 / self.limits.v_max ** 2,
                                     solution=planned.solution, starts=1, stroke=stroke)
+            if branches and isinstance(planned, PlannedHit):
+                yield from self.branch_plans(planned)
+
+    def branch_plans(self, planned: PlannedHit) -> Iterator[PlannedHit]:
+        """The same hit (target, solve, the stroke's comfort cost) with the IK started from each
+        other stroke's comfort posture instead: the arm's other branches, the postures a local
+        solver from the stroke's own start never finds. Only those that differ from `planned`.
+        A far-left ball (x = 0.89 m) met with the forehand's shoulder turn needs J1 to turn 1.1 rad
+        from the central waiting posture against the backhand's 1.5 rad: 0.46 s against 0.64 s at
+        its speed limit (serve 60 of the biomimetic runs, 0.73 s from the first prediction)."""
+        found = [planned.q_hit]
+        for kind, other in STROKES.items():
+            if kind is planned.stroke:
+                continue
+            alt = self.plan_for(planned.target, planned.t_hit, planned.p_WHit, planned.v_WHit,
+                                planned.ball_index, other.comfort, solution=planned.solution,
+                                starts=1, stroke=planned.stroke)
+            if isinstance(alt, PlannedHit) and not any(
+                    np.allclose(alt.q_hit, q, atol=0.05) for q in found):
+                found.append(alt.q_hit)
+                yield alt
 
     def plan(self, t_hit: float, p_WHit, v_WHit, ball_index: int,
              q_guess=None, stroke: StrokeKind | None = None) -> PlannedHit | Refusal:

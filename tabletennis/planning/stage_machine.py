@@ -41,6 +41,7 @@ Parameter: first_ball_index (numeric): the strategy's draw index of the first ba
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import replace
 
 import numpy as np
@@ -73,12 +74,14 @@ class StageMachine(LeafSystem):
     """The four-stage machine of the module docstring."""
 
     def __init__(self, planner, config: StageMachineConfig, rest=None):
-        """planner: a HitPlanner (or anything with its `candidates`, `plan` and `limits`); rest:
+        """planner: a HitPlanner (or anything with its `candidates`, `plan` and `limits`, and
+        `branch_plans` with StageMachineConfig.prepare_by_time); rest:
         the waiting posture (StageMachineConfig.waiting's if None)."""
         super().__init__()
         if not isinstance(config, StageMachineConfig):
             raise ConfigError(f"StageMachine needs a StageMachineConfig, got {config!r}")
-        missing = [a for a in ("candidates", "plan", "limits") if not hasattr(planner, a)]
+        needs = ("candidates", "plan", "limits") + ("branch_plans",) * config.prepare_by_time
+        missing = [a for a in needs if not hasattr(planner, a)]
         if missing:
             raise ConfigError(f"StageMachine's planner {planner!r} lacks {missing}")
         self.config = config
@@ -228,15 +231,9 @@ class StageMachine(LeafSystem):
                     return stage, plan
                 # Awaiting -> Preparation: to the stroke's backswing by the hitting stage's start.
                 stroke = stroke_for(p_hit)
-                backswings, q_early = [stroke.backswing], None
-                if c.adapt_lateral:
-                    early = self.planner.plan(t_hit, p_hit, v_hit, plan.ball_index + 1,
-                                              stroke=stroke.kind)
-                    if isinstance(early, PlannedHit):
-                        backswings.insert(0, self._backswing(stroke, early))
-                        q_early = early.q_hit
                 t_end = max(t_hit - c.hitting_duration_max, t + 0.5 * c.preparation_duration)
-                seg, why = self._clear_backswing(t, q, qd, qdd, backswings, t_end - t)
+                seg, why, q_early = self._prepare(t, q, qd, qdd, stroke, prediction,
+                                                  plan.ball_index + 1, t_end)
                 if why:
                     return Stage.AWAITING, self._refuse(t, replace(plan, ball_index=plan.ball_index
                                                                    + 1), t_hit,
@@ -257,7 +254,7 @@ class StageMachine(LeafSystem):
             q_early = plan.adapted[2] if stage is Stage.PREPARATION and plan.adapted else None
             planned = first_acceptable(
                 self.planner.candidates(t_hit, p_hit, v_hit, ball_index, q_early, stroke=kind,
-                                        near=self._near(q)),
+                                        near=self._near(q), branches=c.prepare_by_time),
                 lambda h: self._hit_check(self._hitting_segment(t, t, q, qd, qdd, h), h))
             if isinstance(planned, Refusal):
                 return Stage.AWAITING, self._refuse(t, replace(plan, ball_index=ball_index), t_hit,
@@ -287,7 +284,9 @@ class StageMachine(LeafSystem):
                 planned = first_acceptable(
                     self.planner.candidates(t_hit, p_hit, v_hit, hit.ball_index, hit.q_hit,
                                             stroke=hit.stroke, near=self._near(hit.q_hit),
-                                            window=False),
+                                            window=False, target=hit.target,
+                                            attempts=(c.replan_attempts
+                                                      if plan.failed_replan is None else 0)),
                     lambda h: self._hit_check(
                         self._hitting_segment(t, plan.t_stage_start, q, qd, qdd, h,
                                               direct=plan.direct), h))
@@ -305,6 +304,36 @@ class StageMachine(LeafSystem):
         if t >= plan.segment.t1 - 1e-9:
             return Stage.AWAITING, self._to_rest(t, replace(plan, hit=None), "")
         return stage, plan
+
+    def _prepare(self, t: float, q, qd, qdd, stroke, prediction, ball_index: int,
+                 t_end: float) -> tuple:
+        """(backswing segment, '' or why none is feasible, the hit posture it aims at or None) at
+        the ball's first prediction: towards the first strategy draw that plans (adapt_lateral),
+        else the stroke's own backswing. With StageMachineConfig.prepare_by_time, the first of
+        that hit's postures (its IK branches: HitPlanner.branch_plans) whose backswing is reached
+        by t_end, the hitting stage's start, and from which the hit itself passes the hitting
+        stage's checks; if none, the first draw's as without."""
+        c = self.config
+        backswings, q_early = [stroke.backswing], None
+        if c.adapt_lateral:
+            t_hit, p_hit, v_hit = prediction
+            early = self.planner.plan(t_hit, p_hit, v_hit, ball_index, stroke=stroke.kind)
+            if isinstance(early, PlannedHit):
+                backswings.insert(0, self._backswing(stroke, early))
+                q_early = early.q_hit
+                hits = (itertools.chain([early], self.planner.branch_plans(early))
+                        if c.prepare_by_time else ())
+                for hit in hits:
+                    seg, why = self._clear_backswing(t, q, qd, qdd, [self._backswing(stroke, hit)],
+                                                     t_end - t)
+                    if why or seg.t1 > t_end + c.period:
+                        continue
+                    start = max(seg.t1, t_end)
+                    if not self._hit_check(self._hitting_segment(
+                            start, start, seg.end()[0], 0.0, 0.0, hit), hit):
+                        return seg, "", hit.q_hit
+        seg, why = self._clear_backswing(t, q, qd, qdd, backswings, t_end - t)
+        return seg, why, q_early
 
     def _readapt(self, t: float, plan: Plan, prediction, q, qd, qdd) -> Plan:
         """While preparing: the backswing turned about J1 towards the latest prediction's hit
@@ -327,7 +356,9 @@ class StageMachine(LeafSystem):
         backswing = self._backswing(stroke, early)
         t_end = max(t_hit - c.hitting_duration_max, t + c.period)
         seg, why = self._clear_backswing(t, q, qd, qdd, [backswing], t_end - t)
-        if why:
+        if why or (c.prepare_by_time and seg.t1 > max(t_end + c.period, plan.segment.t1)):
+            # (prepare_by_time: a re-aim never makes a backswing that is reached in time late,
+            # nor a late one later.)
             return replace(plan, adapted=(t, prediction, q_last))
         return replace(plan, segment=seg, adapted=(t, prediction, early.q_hit), stroke=stroke.kind)
 
@@ -406,7 +437,7 @@ class StageMachine(LeafSystem):
         q_early = plan.adapted[2] if plan.adapted else None
         planned = first_acceptable(
             self.planner.candidates(t_hit, p_hit, v_hit, ball_index, q_early, stroke=plan.stroke,
-                                    near=self._near(q)),
+                                    near=self._near(q), branches=self.config.prepare_by_time),
             lambda h: self._hit_check(self._hitting_segment(t, t, q, qd, qdd, h, direct=True), h))
         if isinstance(planned, Refusal):
             return None

@@ -84,3 +84,41 @@ def test_a_stroke_under_way_follows_its_ball_out_of_the_accepted_area(planner):
     far = first_acceptable(planner.candidates(2.0, np.array([-1.5, -0.15, -0.55]), v, 0,
                                               window=False))
     assert isinstance(far, Refusal) and "IK" in far.reason
+
+
+def test_branch_plans_meet_the_same_hit_in_the_arms_other_postures(planner):
+    """A far-left ball (serve 60 of the biomimetic runs): the backhand's own IK turns J1 far to the
+    right of the central waiting posture; started from the forehands' postures, the IK meets the
+    same hit with the shoulder turned the other way (which of them the arm reaches sooner depends
+    on every joint's travel and run-up: the stage machine's prepare_by_time decides)."""
+    from tabletennis.planning.strokes import CENTRAL, StrokeKind
+
+    p, v = np.array([0.89, -0.15, -0.71]), np.array([0.3, 4.5, -1.0])
+    hit = planner.plan(2.0, p, v, ball_index=0)
+    assert isinstance(hit, PlannedHit), getattr(hit, "reason", "")
+    assert hit.stroke is StrokeKind.BACKHAND and hit.q_hit[0] < -0.8
+    alts = list(planner.branch_plans(hit))
+    assert alts
+    d = planner.contact_distance
+    for alt in alts:
+        assert np.max(np.abs(alt.q_hit - hit.q_hit)) > 0.05           # a different posture
+        assert alt.target is hit.target and alt.stroke is hit.stroke   # of the same hit
+        p_WR, z_WR = planner.ik.racket_pose(alt.q_hit)
+        assert np.linalg.norm(p_WR - (p - d * alt.n_WRacket)) < 2e-3
+        assert z_WR @ alt.n_WRacket > np.cos(1.01 * planner.ik.config.normal_tolerance)
+        np.testing.assert_allclose(planner.ik.racket_jacobian(alt.q_hit) @ alt.qd_hit,
+                                   alt.v_WRacket, atol=1e-6)
+    assert any(a.q_hit[0] > CENTRAL[0] + 1.0 for a in alts)   # the shoulder turned the other way
+
+
+def test_a_replan_tries_its_own_target_first_and_only_once(planner):
+    from tabletennis.planning.planner import distinct_targets, same_target
+
+    draws = list(distinct_targets(planner.strategy, 7, 8))
+    own = draws[3]
+    order = list(distinct_targets(planner.strategy, 7, 8, first=own))
+    assert same_target(order[0], own)
+    assert sum(same_target(t, own) for t in order) == 1
+    assert len(order) == len(draws)
+    only = list(distinct_targets(planner.strategy, 7, 0, first=own))
+    assert len(only) == 1 and same_target(only[0], own)

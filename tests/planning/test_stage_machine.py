@@ -42,8 +42,11 @@ class StubPlanner:
         self.calls = []
 
     def candidates(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None, near=None,
-                   window=True):
+                   window=True, branches=False, target=None, attempts=None):
         yield self.plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
+
+    def branch_plans(self, planned):
+        return iter(())
 
     def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None):
         self.calls.append((t_hit, np.array(p_WHit), ball_index))
@@ -465,3 +468,43 @@ def test_a_hit_whose_follow_through_meets_the_table_cannot_stop_even_with_room_o
                      np.zeros(3), Target(np.array([0, -2.5, -0.9]), -0.55), StrokeKind.FOREHAND, 0)
     why = sm._can_stop(hit)
     assert why.startswith("the follow-through") and "table" in why
+
+
+def test_prepare_by_time_aims_the_backswing_at_the_hit_posture_reached_in_time():
+    """The first plan's posture turns J1 2 rad away (2 rad/s at most: its backswing ends long after
+    the hitting stage's start); another IK branch of the same hit is near the arm. With
+    prepare_by_time the backswing aims at that one and is reached by the hitting stage's start;
+    without, at the first plan's, late."""
+    from dataclasses import replace
+
+    class Branches(StubPlanner):
+        limits = replace(LIMITS, v_max=np.array([2.0] + [np.inf] * 6), tau_max=np.full(7, np.inf))
+
+        def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None):
+            hit = super().plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
+            return replace(hit, q_hit=hit.q_hit + np.array([2.0, 0, 0, 0, 0, 0, 0]))
+
+        def branch_plans(self, planned):
+            yield super().plan(planned.t_hit, planned.p_WHit, planned.v_WHit, planned.ball_index)
+
+        def candidates(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None,
+                       near=None, window=True, branches=False, target=None, attempts=None):
+            far = self.plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
+            yield far
+            if branches:
+                yield from self.branch_plans(far)
+
+    stroke = stroke_for(P_HIT)
+    t_start = 1.5 - 0.35                             # the hitting stage's start
+    for by_time in (True, False):
+        sm, ctx = _machine(Branches(), prepare_by_time=by_time)
+        _predict(sm, ctx, 1.5)
+        assert _tick(sm, ctx, 0.8) is Stage.PREPARATION
+        seg = sm.plan(ctx).segment
+        if by_time:
+            np.testing.assert_allclose(seg.end()[0], stroke.backswing, atol=1e-9)
+            assert seg.t1 <= t_start + sm.config.period
+            assert _tick(sm, ctx, t_start) is Stage.HITTING
+        else:
+            assert seg.end()[0][0] > stroke.backswing[0] + 1.5
+            assert seg.t1 > t_start + 1.0
