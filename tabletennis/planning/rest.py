@@ -74,3 +74,23 @@ def _ladder(t0, q, qd, qdd, goal, nominal, feasibility, clearance, period):
         if not why_stop and not clearance.segment_violation(stop):
             return stop, True
     return direct, False
+
+
+def follow_through(t0: float, q1, qd1, duration: float, *, feasibility: Feasibility,
+                   clearance: TableClearance, period: float):
+    """(segment, '' or why it is not feasible): after a hit at (q1, qd1), on along the hitting
+    velocity for `duration` [s] (less if that does not fit inside the limits or clear of the table)
+    and to rest, time-scaled to be feasible; failing all, a stop with the blade lifted. It starts
+    from the hit's position and velocity with no acceleration: the stroke's final acceleration
+    (Eq. 5.9's, chosen for the stroke's own peak) carried into a slower stop would swing the arm far
+    past the hit."""
+    lo, hi = feasibility.limits.q_lo, feasibility.limits.q_hi
+    why = ""
+    for f in (duration, 0.5 * duration, 0.0):
+        finish = np.clip(q1 + f * qd1, lo, hi)
+        seg, why = fit_rest(feasibility, t0, q1, qd1, 0.0, finish, 2.0 * max(f, 0.5 * duration))
+        why = why or clearance.segment_violation(seg)
+        if not why:
+            return seg, ""
+    return rest_motion(t0, q1, qd1, 0.0, clearance.lift(q1), duration, feasibility=feasibility,
+                       clearance=clearance, period=period), why

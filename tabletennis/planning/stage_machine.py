@@ -54,7 +54,7 @@ from tabletennis.planning.config import StageMachineConfig
 from tabletennis.planning.limits import Feasibility
 from tabletennis.planning.planner import (PLANNED_HIT_SIZE, PlannedHit, Refusal,
                                           first_acceptable)
-from tabletennis.planning.rest import fit_rest, rest_motion
+from tabletennis.planning.rest import fit_rest, follow_through, rest_motion
 from tabletennis.planning.safety import safety_stop
 from tabletennis.planning.stages import Plan, Stage
 from tabletennis.planning.strokes import STROKES, WAITING_POSTURES, stroke_for
@@ -375,21 +375,10 @@ class StageMachine(LeafSystem):
         return seg, why
 
     def _follow_through(self, t0: float, q1, qd1) -> tuple[Segment, str]:
-        """(segment, '' or why it is not feasible): after the hit, on along the hitting velocity
-        (StageMachineConfig.follow_through, less if that does not fit inside the limits or clear of
-        the table) and to rest, time-scaled to be feasible; failing all, a stop with the blade
-        lifted. It starts from the hit's position and velocity with no acceleration: the stroke's
-        final acceleration (Eq. 5.9's, chosen for the stroke's own peak) carried into a slower
-        stop would swing the arm far past the hit."""
-        ft = self.config.follow_through
-        why = ""
-        for f in (ft, 0.5 * ft, 0.0):
-            finish = np.clip(q1 + f * qd1, self.limits.q_lo, self.limits.q_hi)
-            seg, why = self._fit_rest(t0, q1, qd1, 0.0, finish, 2.0 * max(f, 0.5 * ft))
-            why = why or self.clearance.segment_violation(seg)
-            if not why:
-                return seg, ""
-        return self._rest_motion(t0, q1, qd1, 0.0, self.clearance.lift(q1), ft), why
+        """After the hit: planning/rest.follow_through with StageMachineConfig.follow_through."""
+        return follow_through(t0, q1, qd1, self.config.follow_through,
+                              feasibility=self.feasibility, clearance=self.clearance,
+                              period=self.config.period)
 
     def _can_stop(self, hit: PlannedHit) -> str:
         """'' if the arm can come to rest after the hit inside its limits and clear of the table
