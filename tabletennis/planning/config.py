@@ -42,6 +42,9 @@ class StageMachineConfig:
     replan_attempts: the strategy draws a re-plan tries after the stroke's own target; after a
         re-plan failed, the next ones (one a 60 Hz frame) try the own target only (serve 130 of
         a biomimetic run: 60 re-plans of 4 failing hit solves each took 4.7 s of wall time).
+    miss_tolerance: ... unless the ball is predicted this far [m] from the stroke's planned hitting
+        point (and from where such a search last failed): then every draw and IK branch (the
+        old plan would miss it; the blade's sweet spot is a few cm).
     adapt_lateral: turn the stroke's backswing and finish about the base joint J1 by as much as the
         predicted hit's J1 differs from the comfort posture's (the thesis's preparation stage: "the
         amplitude of the lateral displacements ... depends on the ball's flight direction", section
@@ -100,6 +103,7 @@ class StageMachineConfig:
     replan_time: float = 0.002
     replan_velocity: float = 0.02
     replan_attempts: int = 3
+    miss_tolerance: float = 0.03
     adapt_lateral: bool = True
     prepare_early: bool = True
     waiting: str = "central"
@@ -121,7 +125,8 @@ class StageMachineConfig:
                             safety_lookahead=self.safety_lookahead,
                             prediction_dropout=self.prediction_dropout,
                             readapt_period=self.readapt_period,
-                            readapt_position=self.readapt_position)
+                            readapt_position=self.readapt_position,
+                            miss_tolerance=self.miss_tolerance)
         require_positive("StageMachineConfig", safety_period=self.safety_period)
         require_positive("StageMachineConfig", period=self.period,
                          preparation_duration=self.preparation_duration,

@@ -281,11 +281,19 @@ class StageMachine(LeafSystem):
                     and (plan.failed_replan is None
                          or self._changed(prediction, plan.failed_replan))):
                 t_hit, p_hit, v_hit = prediction
+                # After a failed re-plan, the stroke's own target alone; a ball that has moved
+                # beyond miss_tolerance from the plan (and from the last such search) gets every
+                # draw and posture again: the old plan would miss it.
+                full = plan.failed_replan is not None and all(
+                    np.linalg.norm(p_hit - p0) > c.miss_tolerance
+                    for p0 in (hit.p_WHit,) + ((plan.searched,) if plan.searched is not None
+                                               else ()))
                 planned = first_acceptable(
                     self.planner.candidates(t_hit, p_hit, v_hit, hit.ball_index, hit.q_hit,
                                             stroke=hit.stroke, near=self._near(hit.q_hit),
                                             window=False, target=hit.target,
-                                            attempts=(c.replan_attempts
+                                            branches=full and c.prepare_by_time,
+                                            attempts=(None if full else c.replan_attempts
                                                       if plan.failed_replan is None else 0)),
                     lambda h: self._hit_check(
                         self._hitting_segment(t, plan.t_stage_start, q, qd, qdd, h,
@@ -293,12 +301,13 @@ class StageMachine(LeafSystem):
                 if isinstance(planned, Refusal):
                     # Keep the old plan; do not retry until the prediction moves again.
                     return stage, replace(plan, failed_replan=prediction,
+                                          searched=p_hit if full else plan.searched,
                                           last_reason=f"re-plan kept the old plan: "
                                                       f"{planned.reason}")
                 seg = self._hitting_segment(t, plan.t_stage_start, q, qd, qdd, planned,
                                             direct=plan.direct)
                 return stage, replace(plan, segment=seg, hit=planned, replans=plan.replans + 1,
-                                      failed_replan=None)
+                                      failed_replan=None, searched=None)
             return stage, plan
         # Finishing
         if t >= plan.segment.t1 - 1e-9:

@@ -40,6 +40,7 @@ class Plan:
     stroke: object = None            # the StrokeKind chosen for the ball being prepared for
     direct: bool = False             # the hitting quintic runs from where the arm was to the hit
     failed_direct: tuple | None = None   # the prediction a direct hit last failed for (not retried)
+    searched: np.ndarray | None = None   # p_WHit of a re-plan's last failed full search
 
     def __deepcopy__(self, memo) -> "Plan":
         # Drake clones abstract state (by deepcopy for Python values) before every unrestricted

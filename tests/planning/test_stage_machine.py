@@ -508,3 +508,59 @@ def test_prepare_by_time_aims_the_backswing_at_the_hit_posture_reached_in_time()
         else:
             assert seg.end()[0][0] > stroke.backswing[0] + 1.5
             assert seg.t1 > t_start + 1.0
+
+
+class ReplanRecorder(StubPlanner):
+    """Records the draws each search asks for; a re-plan (target given) fails when
+    `fails(attempts)`; the first plan of a stroke always succeeds."""
+
+    def __init__(self, fails):
+        super().__init__()
+        self.fails, self.attempts = fails, []
+
+    def candidates(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None,
+                   near=None, window=True, branches=False, target=None, attempts=None):
+        self.attempts.append(attempts)
+        if target is not None and self.fails(attempts):
+            yield Refusal("re-plan fails")
+            return
+        yield self.plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
+
+
+def _stroke_under_way(planner):
+    sm, ctx = _machine(planner, adapt_lateral=False)
+    _predict(sm, ctx, 1.5)
+    _tick(sm, ctx, 0.8)
+    _tick(sm, ctx, 1.15)
+    return sm, ctx
+
+
+def test_a_ball_that_moves_away_from_a_failed_replan_gets_the_full_search_again():
+    """After a failed re-plan only the stroke's own target is tried; a ball predicted more than
+    miss_tolerance from the plan (and from where such a search last failed) gets every draw again."""
+    planner = ReplanRecorder(fails=lambda attempts: attempts is not None)
+    sm, ctx = _stroke_under_way(planner)
+    tol = sm.config.miss_tolerance
+    first = sm.plan(ctx).hit
+    _predict(sm, ctx, 1.5, p=P_HIT + [0.5 * tol, 0, 0])
+    _tick(sm, ctx, 1.2)                                   # re-plan with a few draws: fails
+    assert sm.plan(ctx).hit is first and planner.attempts[-1] == sm.config.replan_attempts
+    _predict(sm, ctx, 1.5, p=P_HIT + [0.8 * tol, 0, 0])
+    _tick(sm, ctx, 1.202)                                 # near the plan: its own target only
+    assert sm.plan(ctx).hit is first and planner.attempts[-1] == 0
+    moved = P_HIT + [1.5 * tol, 0, 0]
+    _predict(sm, ctx, 1.5, p=moved)
+    _tick(sm, ctx, 1.204)                                 # beyond the tolerance: every draw
+    assert planner.attempts[-1] is None
+    np.testing.assert_allclose(sm.plan(ctx).hit.p_WHit, moved)
+
+
+def test_a_failed_full_search_is_not_repeated_until_the_ball_moves_on_from_it():
+    planner = ReplanRecorder(fails=lambda attempts: True)
+    sm, ctx = _stroke_under_way(planner)
+    tol = sm.config.miss_tolerance
+    for k, (dx, expected) in enumerate([(0.5, 3), (1.5, None), (2.0, 0), (3.0, None)]):
+        _predict(sm, ctx, 1.5, p=P_HIT + [dx * tol, 0, 0])
+        _tick(sm, ctx, 1.2 + 0.002 * k)
+        assert planner.attempts[-1] == expected, (dx, planner.attempts)
+        assert sm.stage(ctx) is Stage.HITTING
