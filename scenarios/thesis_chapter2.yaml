@@ -80,6 +80,7 @@ world:
   - 1.5
   - -3.5
   - 0.0
+  max_ball_speed: 50.0
 launcher:
   mode: random
   launcher_x: 0.0
@@ -110,6 +111,7 @@ launcher:
     tolerance: 0.001
     max_speed: 15.0
     horizon: 3.0
+    reference_step: 0.01
   replay: null
 perception:
   vision:
@@ -156,6 +158,7 @@ perception:
     max_step: 0.05
     horizon: 2.0
     min_approach_speed: 0.1
+  source: noisy
 planner:
   plane:
     y: -0.15
@@ -170,6 +173,7 @@ planner:
     max_iterations: 12
     max_flight: 2.0
     fd_step: 0.001
+    flight_step: 0.02
   ik:
     weights:
     - 1.0
@@ -183,13 +187,14 @@ planner:
     normal_tolerance: 0.002
     limit_margin: 0.1
     velocity_fraction: 0.9
+    runway_time: 0.15
   clearance:
     link_margin: 0.01
     blade_margin: 0.01
+    self_margin: 0.01
     samples: 9
     sample_step: 0.005
     rise: 0.15
-    self_margin: 0.01
     cap: 0.25
   strategy:
     seed: 3141116543
@@ -210,6 +215,8 @@ planner:
     - -0.63
     - -0.58
     - -0.53
+    kind: uniform
+    reward: null
   stages:
     period: 0.002
     preparation_duration: 0.35
@@ -221,8 +228,49 @@ planner:
     replan_position: 0.002
     replan_time: 0.002
     replan_velocity: 0.02
+    replan_attempts: 3
+    miss_tolerance: 0.03
     adapt_lateral: true
-  target_attempts: 3
+    prepare_early: true
+    waiting: central
+    backswing: hit
+    direct_when_late: true
+    follow_through: 0.12
+    cruise_ramp: 0.25
+    prepare_by_time: true
+    prediction_dropout: 0.1
+    readapt_period: 0.05
+    readapt_position: 0.02
+    feasibility:
+      samples: 41
+      speed_fraction: 0.95
+      torque_fraction: 0.85
+      time_resolution: 0.01
+      max_duration: 4.0
+    safety_margin: 0.005
+    safety_lookahead: 0.03
+    safety_period: 0.01
+  adaptive:
+    y_range:
+    - -0.8
+    - 0.1
+    x_range:
+    - -0.95
+    - 0.95
+    z_clearance: 0.06
+    end_clearance: 0.1
+    z_below_end: 0.25
+    z_max: -0.1
+    min_lead: 0.12
+    coarse_step: 0.04
+    fine_step: 0.01
+    stroke_duration: 0.3
+    min_stroke: 0.12
+    min_approach: 0.1
+    retry_period: 0.1
+    miss_tolerance: 0.02
+    target_attempts: 8
+  target_attempts: 8
 controller:
   kp:
   - 400.0
@@ -241,4 +289,45 @@ controller:
   - 40.0
   - 40.0
   clamp_to_effort_limits: true
+momp:
+  library: null
+  state: null
+  meta_parameters: analytic
+  hitting_point: path
+  start: demonstrated
+  gating:
+    width: 0.5
+    prior_log_reward: -0.3
+    prior_std_height: 1.0
+    prior_std_local: 1.0
+    noise_std: 2.0
+    miss_distance: 5.0
+    min_weight: 0.001
+    prune_reward: 0.0820849986238988
+    prune_weight: 0.5
+    prune_after: 4.0
+    prune_alone: 12.0
+    spread_floor:
+    - 0.05
+    - 0.05
+    - 0.05
+    - 0.25
+    - 0.25
+    - 0.25
+    - 0.05
+    posterior: true
+  crkr:
+    width: 0.5
+    ridge: 0.5
+    max_points: 2000
+    exploration: 1.0
+  crkr_output_scale:
+  - 0.05
+  - 0.3
+  - 0.005
+  dmp_time_step: 0.002
+  min_preparation: 0.1
+  follow_through: 0.12
+  replan_interval: 0.03
+  retry: true
 seed: 0
