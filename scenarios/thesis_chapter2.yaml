@@ -238,6 +238,7 @@ planner:
     follow_through: 0.12
     cruise_ramp: 0.25
     prepare_by_time: true
+    runway_from_hitting_stage: true
     prediction_dropout: 0.1
     readapt_period: 0.05
     readapt_position: 0.02

@@ -70,6 +70,10 @@ class StageMachineConfig:
         re-aim never makes the backswing end later than that; the hitting stage's and the direct
         hit's searches try those postures too. False: the stroke's own posture only (the
         thesis's).
+    runway_from_hitting_stage: a hit whose trajectory fails is also planned with the IK leaving
+        each joint the room the hitting stage's run-up from a backswing at rest needs
+        (IKConfig.runway_time raised to hitting_duration_max: HitPlanner.runway_plan), tried
+        after the other postures. False: IKConfig.runway_time only.
     prediction_dropout: the preparation stage goes on through a gap in the predictions this long
         (the predictor withholds a frame now and then) before it returns to rest.
     readapt_period, readapt_position: while preparing, the backswing is turned towards the latest
@@ -112,6 +116,7 @@ class StageMachineConfig:
     follow_through: float = 0.12
     cruise_ramp: float = 0.25
     prepare_by_time: bool = True
+    runway_from_hitting_stage: bool = True
     prediction_dropout: float = 0.1
     readapt_period: float = 0.05
     readapt_position: float = 0.02

@@ -25,7 +25,7 @@ that name; the thesis's i), v_WOut the planned velocity after it (the thesis's o
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -169,6 +169,7 @@ class HitPlanner:
         self.config = config
         self.model = model
         self.ik = HittingIK(config.ik, scene=model.scene, clearance=config.clearance)
+        self._runway_ik = None   # built on first use (`runway_plan`)
         if strategy is None and config.strategy.kind is not StrategyKind.UNIFORM:
             raise ConfigError(f"HitPlanner: planner.strategy.kind {config.strategy.kind.value!r} "
                               f"is built outside planning (players.strategy.scenario_strategy) "
@@ -189,8 +190,8 @@ class HitPlanner:
     def candidates(self, t_hit: float, p_WHit, v_WHit, ball_index: int,
                    q_guess=None, stroke: StrokeKind | None = None, near=None,
                    window: bool = True, branches: bool = False,
-                   target: Target | None = None, attempts: int | None = None
-                   ) -> Iterator[PlannedHit | Refusal]:
+                   target: Target | None = None, attempts: int | None = None,
+                   runway: float | None = None) -> Iterator[PlannedHit | Refusal]:
         """One plan or refusal per strategy draw for the ball's prediction (at most
         target_attempts; a single refusal when the prediction itself cannot be played). stroke:
         the stroke already chosen for this ball (kept near its region, strokes.stroke_for). near:
@@ -203,7 +204,8 @@ class HitPlanner:
         (`branch_plans`). target: tried before the draws (a re-plan's own; in a 200-serve
         biomimetic run with 8 draws a ball, re-plans that walked the draws up to the stroke's
         own on every 60 Hz frame made a serve take up to 11 s). attempts: the number of draws
-        after it (PlannerConfig.target_attempts if None; 0: `target` alone)."""
+        after it (PlannerConfig.target_attempts if None; 0: `target` alone). runway: passed to
+        `branch_plans`."""
         p = np.asarray(p_WHit, dtype=float)
         v = np.asarray(v_WHit, dtype=float)
         if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v)) and np.isfinite(t_hit)):
@@ -223,15 +225,17 @@ class HitPlanner:
                                     weights=1.0 / self.limits.v_max ** 2,
                                     solution=planned.solution, starts=1, stroke=stroke)
             if branches and isinstance(planned, PlannedHit):
-                yield from self.branch_plans(planned)
+                yield from self.branch_plans(planned, runway)
 
-    def branch_plans(self, planned: PlannedHit) -> Iterator[PlannedHit]:
+    def branch_plans(self, planned: PlannedHit, runway: float | None = None
+                     ) -> Iterator[PlannedHit]:
         """The same hit (target, solve, the stroke's comfort cost) with the IK started from each
         other stroke's comfort posture instead: the arm's other branches, the postures a local
         solver from the stroke's own start never finds. Only those that differ from `planned`.
         A far-left ball (x = 0.89 m) met with the forehand's shoulder turn needs J1 to turn 1.1 rad
         from the central waiting posture against the backhand's 1.5 rad: 0.46 s against 0.64 s at
-        its speed limit (serve 60 of the biomimetic runs, 0.73 s from the first prediction)."""
+        its speed limit (serve 60 of the biomimetic runs, 0.73 s from the first prediction).
+        runway: last, the hit with that much run-up room behind its angles (`runway_plan`)."""
         found = [planned.q_hit]
         for kind, other in STROKES.items():
             if kind is planned.stroke:
@@ -243,6 +247,29 @@ class HitPlanner:
                     np.allclose(alt.q_hit, q, atol=0.05) for q in found):
                 found.append(alt.q_hit)
                 yield alt
+        alt = self.runway_plan(planned, runway) if runway else None
+        if alt is not None:
+            yield alt
+
+    def runway_plan(self, planned: PlannedHit, runway: float) -> PlannedHit | None:
+        """The same hit with the IK's runway_time raised to `runway` [s] (room for a run-up from
+        rest over that long behind every hitting angle), if that finds a posture other than
+        `planned`'s; else None. For a stroke that runs up from a backswing at rest over its whole
+        hitting stage: a backswing clipped at a joint limit made the hitting quintic swing past the
+        limit to gather its speed (J6, most of the 16 biomimetic serves of a 1000-serve run refused
+        for a position limit that the fixed-plane audit found reachable). Tried after the others:
+        asked of every hit, the room pulled many postures away from the arm (J1 too slow)."""
+        if runway <= self.config.ik.runway_time:
+            return None
+        if self._runway_ik is None or self._runway_ik.config.runway_time != runway:
+            self._runway_ik = HittingIK(replace(self.config.ik, runway_time=runway),
+                                        scene=self.model.scene, clearance=self.config.clearance)
+        alt = self.plan_for(planned.target, planned.t_hit, planned.p_WHit, planned.v_WHit,
+                            planned.ball_index, planned.q_hit, solution=planned.solution,
+                            stroke=planned.stroke, ik=self._runway_ik)
+        if isinstance(alt, PlannedHit) and not np.allclose(alt.q_hit, planned.q_hit, atol=0.01):
+            return alt
+        return None
 
     def plan(self, t_hit: float, p_WHit, v_WHit, ball_index: int,
              q_guess=None, stroke: StrokeKind | None = None) -> PlannedHit | Refusal:
@@ -255,7 +282,8 @@ class HitPlanner:
                  weights=None, warm: PlannedHit | None = None,
                  solution: HitSolution | None = None,
                  starts: int | None = None,
-                 stroke: StrokeKind | None = None) -> PlannedHit | Refusal:
+                 stroke: StrokeKind | None = None,
+                 ik: HittingIK | None = None) -> PlannedHit | Refusal:
         """The hit of one target for the ball at p with velocity v at t_hit (no hitting-plane
         check: a player that chooses its own hitting point calls this). comfort: the posture the
         IK's cost pulls towards (the stroke's comfort posture if None; the adaptive player passes
@@ -263,7 +291,8 @@ class HitPlanner:
         warm: a plan from a nearby hitting point; its hitting-point solve starts this one's when it
         aimed at the same target. solution: this very hit's solve, done already (another comfort
         posture for the same ball and target). starts: at most this many IK starts (q_guess, then
-        the strokes' comfort postures; all if None)."""
+        the strokes' comfort postures; all if None). ik: the IK to solve with (the planner's
+        if None)."""
         if solution is not None:
             sol = solution
         else:
@@ -280,7 +309,7 @@ class HitPlanner:
         guesses = ([] if q_guess is None else [q_guess]) + restart_guesses(stroke.kind)
         guesses = guesses[:starts] if starts else guesses
         comfort = stroke.comfort if comfort is None else np.asarray(comfort, dtype=float)
-        r = self.ik.solve_from(p_WRacket, sol.n_WRacket, comfort, guesses,
+        r = (ik or self.ik).solve_from(p_WRacket, sol.n_WRacket, comfort, guesses,
                                v_WRacket=sol.v_WRacket, weights=weights)
         if not r.success:
             return Refusal(f"IK refused: {r.reason}", sol)

@@ -91,6 +91,8 @@ class StageMachine(LeafSystem):
         # The joint limits the planner plans with: every segment must respect them all along (the
         # planner's IK only checks the hit itself), speeds and the torques that run it included.
         self.limits = planner.limits
+        #: The run-up room a failing hit is planned again with (HitPlanner.runway_plan), or None.
+        self.runway = config.hitting_duration_max if config.runway_from_hitting_stage else None
         self.feasibility = Feasibility(config.feasibility, planner.limits,
                                        scene=planner.model.scene)
         # The planner's own table check when it has one (HitPlanner's IK), else the defaults'.
@@ -254,7 +256,8 @@ class StageMachine(LeafSystem):
             q_early = plan.adapted[2] if stage is Stage.PREPARATION and plan.adapted else None
             planned = first_acceptable(
                 self.planner.candidates(t_hit, p_hit, v_hit, ball_index, q_early, stroke=kind,
-                                        near=self._near(q), branches=c.prepare_by_time),
+                                        near=self._near(q), branches=c.prepare_by_time,
+                                        runway=self.runway),
                 lambda h: self._hit_check(self._hitting_segment(t, t, q, qd, qdd, h), h))
             if isinstance(planned, Refusal):
                 return Stage.AWAITING, self._refuse(t, replace(plan, ball_index=ball_index), t_hit,
@@ -281,9 +284,8 @@ class StageMachine(LeafSystem):
                     and (plan.failed_replan is None
                          or self._changed(prediction, plan.failed_replan))):
                 t_hit, p_hit, v_hit = prediction
-                # After a failed re-plan, the stroke's own target alone; a ball that has moved
-                # beyond miss_tolerance from the plan (and from the last such search) gets every
-                # draw and posture again: the old plan would miss it.
+                # After a failed re-plan the own target alone; beyond miss_tolerance from the plan
+                # (and the last such search), every draw and posture: the old plan would miss.
                 full = plan.failed_replan is not None and all(
                     np.linalg.norm(p_hit - p0) > c.miss_tolerance
                     for p0 in (hit.p_WHit,) + ((plan.searched,) if plan.searched is not None
@@ -293,6 +295,7 @@ class StageMachine(LeafSystem):
                                             stroke=hit.stroke, near=self._near(hit.q_hit),
                                             window=False, target=hit.target,
                                             branches=full and c.prepare_by_time,
+                                            runway=self.runway,
                                             attempts=(None if full else c.replan_attempts
                                                       if plan.failed_replan is None else 0)),
                     lambda h: self._hit_check(
@@ -318,10 +321,9 @@ class StageMachine(LeafSystem):
                  t_end: float) -> tuple:
         """(backswing segment, '' or why none is feasible, the hit posture it aims at or None) at
         the ball's first prediction: towards the first strategy draw that plans (adapt_lateral),
-        else the stroke's own backswing. With StageMachineConfig.prepare_by_time, the first of
-        that hit's postures (its IK branches: HitPlanner.branch_plans) whose backswing is reached
-        by t_end, the hitting stage's start, and from which the hit itself passes the hitting
-        stage's checks; if none, the first draw's as without."""
+        else the stroke's own backswing. prepare_by_time: the first of that hit's postures
+        (HitPlanner.branch_plans) whose backswing is reached by t_end, the hitting stage's start,
+        and from which the hit passes the hitting stage's checks; if none, as without."""
         c = self.config
         backswings, q_early = [stroke.backswing], None
         if c.adapt_lateral:
@@ -330,7 +332,7 @@ class StageMachine(LeafSystem):
             if isinstance(early, PlannedHit):
                 backswings.insert(0, self._backswing(stroke, early))
                 q_early = early.q_hit
-                hits = (itertools.chain([early], self.planner.branch_plans(early))
+                hits = (itertools.chain([early], self.planner.branch_plans(early, self.runway))
                         if c.prepare_by_time else ())
                 for hit in hits:
                     seg, why = self._clear_backswing(t, q, qd, qdd, [self._backswing(stroke, hit)],
@@ -366,8 +368,7 @@ class StageMachine(LeafSystem):
         t_end = max(t_hit - c.hitting_duration_max, t + c.period)
         seg, why = self._clear_backswing(t, q, qd, qdd, [backswing], t_end - t)
         if why or (c.prepare_by_time and seg.t1 > max(t_end + c.period, plan.segment.t1)):
-            # (prepare_by_time: a re-aim never makes a backswing that is reached in time late,
-            # nor a late one later.)
+            # prepare_by_time: a re-aim never makes a backswing late, nor a late one later.
             return replace(plan, adapted=(t, prediction, q_last))
         return replace(plan, segment=seg, adapted=(t, prediction, early.q_hit), stroke=stroke.kind)
 
@@ -435,7 +436,8 @@ class StageMachine(LeafSystem):
         q_early = plan.adapted[2] if plan.adapted else None
         planned = first_acceptable(
             self.planner.candidates(t_hit, p_hit, v_hit, ball_index, q_early, stroke=plan.stroke,
-                                    near=self._near(q), branches=self.config.prepare_by_time),
+                                    near=self._near(q), branches=self.config.prepare_by_time,
+                                    runway=self.runway),
             lambda h: self._hit_check(self._hitting_segment(t, t, q, qd, qdd, h, direct=True), h))
         if isinstance(planned, Refusal):
             return None

@@ -122,3 +122,24 @@ def test_a_replan_tries_its_own_target_first_and_only_once(planner):
     assert len(order) == len(draws)
     only = list(distinct_targets(planner.strategy, 7, 0, first=own))
     assert len(only) == 1 and same_target(only[0], own)
+
+
+def test_runway_plan_leaves_room_for_a_run_up_over_the_whole_hitting_stage(planner):
+    """A high forehand ball: the comfort posture's J6 sits too near its limit for a run-up from rest
+    over 0.35 s to its hitting speed; the runway plan meets the same hit with that room behind every
+    angle."""
+    p, v, T = np.array([-0.3, -0.15, -0.3]), np.array([0.0, 4.5, -1.0]), 0.35
+    hit = planner.plan(2.0, p, v, 0)
+    lim = planner.limits
+
+    def room(h):
+        return np.where(h.qd_hit > 0, h.q_hit - lim.q_lo, lim.q_hi - h.q_hit) - 0.5 * T * np.abs(
+            h.qd_hit)
+
+    assert isinstance(hit, PlannedHit) and room(hit)[5] < -0.1
+    alt = planner.runway_plan(hit, T)
+    assert isinstance(alt, PlannedHit) and np.all(room(alt) >= -1e-3)
+    assert alt.target is hit.target
+    p_WR, _ = planner.ik.racket_pose(alt.q_hit)
+    assert np.linalg.norm(p_WR - (p - planner.contact_distance * alt.n_WRacket)) < 2e-3
+    assert planner.runway_plan(hit, planner.config.ik.runway_time) is None   # no more room asked

@@ -42,10 +42,10 @@ class StubPlanner:
         self.calls = []
 
     def candidates(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None, near=None,
-                   window=True, branches=False, target=None, attempts=None):
+                   window=True, branches=False, target=None, attempts=None, runway=None):
         yield self.plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
 
-    def branch_plans(self, planned):
+    def branch_plans(self, planned, runway=None):
         return iter(())
 
     def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None):
@@ -484,11 +484,12 @@ def test_prepare_by_time_aims_the_backswing_at_the_hit_posture_reached_in_time()
             hit = super().plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
             return replace(hit, q_hit=hit.q_hit + np.array([2.0, 0, 0, 0, 0, 0, 0]))
 
-        def branch_plans(self, planned):
+        def branch_plans(self, planned, runway=None):
             yield super().plan(planned.t_hit, planned.p_WHit, planned.v_WHit, planned.ball_index)
 
         def candidates(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None,
-                       near=None, window=True, branches=False, target=None, attempts=None):
+                       near=None, window=True, branches=False, target=None, attempts=None,
+                       runway=None):
             far = self.plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
             yield far
             if branches:
@@ -519,7 +520,8 @@ class ReplanRecorder(StubPlanner):
         self.fails, self.attempts = fails, []
 
     def candidates(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None,
-                   near=None, window=True, branches=False, target=None, attempts=None):
+                   near=None, window=True, branches=False, target=None, attempts=None,
+                   runway=None):
         self.attempts.append(attempts)
         if target is not None and self.fails(attempts):
             yield Refusal("re-plan fails")
