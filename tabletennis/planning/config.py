@@ -66,10 +66,10 @@ class StageMachineConfig:
         the thesis's strokes go to their fixed finishing postures).
     prepare_by_time: the preparation aims its backswing at the first of the hit's postures (the
         arm's IK branches from every stroke's comfort posture: HitPlanner.branch_plans) whose
-        backswing is reached by the hitting stage's start, else at the one reached soonest; a
-        re-aim never makes the backswing end later than that; the hitting stage's and the direct
-        hit's searches try those postures too. False: the stroke's own posture only (the
-        thesis's).
+        backswing is reached by the hitting stage's start and from which the hit passes the
+        hitting stage's checks, else at the first draw's as without; a re-aim never makes a
+        backswing late, nor a late one later; the hitting stage's and the direct hit's searches
+        try those postures too. False: the stroke's own posture only (the thesis's).
     runway_from_hitting_stage: a hit whose trajectory fails is also planned with the IK leaving
         each joint the room the hitting stage's run-up from a backswing at rest needs
         (IKConfig.runway_time raised to hitting_duration_max: HitPlanner.runway_plan), tried

@@ -74,9 +74,8 @@ class StageMachine(LeafSystem):
     """The four-stage machine of the module docstring."""
 
     def __init__(self, planner, config: StageMachineConfig, rest=None):
-        """planner: a HitPlanner (or anything with its `candidates`, `plan` and `limits`, and
-        `branch_plans` with StageMachineConfig.prepare_by_time); rest:
-        the waiting posture (StageMachineConfig.waiting's if None)."""
+        """planner: a HitPlanner (or anything with its `candidates`, `plan`, `limits` and, with
+        prepare_by_time, `branch_plans`); rest: the waiting posture (config.waiting's if None)."""
         super().__init__()
         if not isinstance(config, StageMachineConfig):
             raise ConfigError(f"StageMachine needs a StageMachineConfig, got {config!r}")
@@ -320,31 +319,32 @@ class StageMachine(LeafSystem):
     def _prepare(self, t: float, q, qd, qdd, stroke, prediction, ball_index: int,
                  t_end: float) -> tuple:
         """(backswing segment, '' or why none is feasible, the hit posture it aims at or None) at
-        the ball's first prediction: towards the first strategy draw that plans (adapt_lateral),
-        else the stroke's own backswing. prepare_by_time: the first of that hit's postures
-        (HitPlanner.branch_plans) whose backswing is reached by t_end, the hitting stage's start,
-        and from which the hit passes the hitting stage's checks; if none, as without."""
+        the first prediction: towards the first strategy draw that plans (adapt_lateral), else the
+        stroke's own. prepare_by_time: the first of its postures (HitPlanner.branch_plans) whose
+        backswing ends by t_end, the hitting stage's start, and whose hit then passes its checks."""
         c = self.config
-        backswings, q_early = [stroke.backswing], None
+        first, q_early = None, None   # the first draw's backswing (segment, why), fitted once
         if c.adapt_lateral:
             t_hit, p_hit, v_hit = prediction
             early = self.planner.plan(t_hit, p_hit, v_hit, ball_index, stroke=stroke.kind)
             if isinstance(early, PlannedHit):
-                backswings.insert(0, self._backswing(stroke, early))
                 q_early = early.q_hit
+                first = self._clear_backswing(t, q, qd, qdd, [self._backswing(stroke, early)],
+                                              t_end - t)
                 hits = (itertools.chain([early], self.planner.branch_plans(early, self.runway))
                         if c.prepare_by_time else ())
                 for hit in hits:
-                    seg, why = self._clear_backswing(t, q, qd, qdd, [self._backswing(stroke, hit)],
-                                                     t_end - t)
+                    seg, why = first if hit is early else self._clear_backswing(
+                        t, q, qd, qdd, [self._backswing(stroke, hit)], t_end - t)
                     if why or seg.t1 > t_end + c.period:
                         continue
                     start = max(seg.t1, t_end)
                     if not self._hit_check(self._hitting_segment(
                             start, start, seg.end()[0], 0.0, 0.0, hit), hit):
                         return seg, "", hit.q_hit
-        seg, why = self._clear_backswing(t, q, qd, qdd, backswings, t_end - t)
-        return seg, why, q_early
+        if first is None or first[1]:
+            first = self._clear_backswing(t, q, qd, qdd, [stroke.backswing], t_end - t)
+        return first[0], first[1], q_early
 
     def _readapt(self, t: float, plan: Plan, prediction, q, qd, qdd) -> Plan:
         """While preparing: the backswing turned about J1 towards the latest prediction's hit
