@@ -188,6 +188,8 @@ planner:
     limit_margin: 0.1
     velocity_fraction: 0.9
     runway_time: 0.15
+    solver: eq_2_7
+    iterations: 8
   clearance:
     link_margin: 0.01
     blade_margin: 0.01
@@ -225,9 +227,9 @@ planner:
     finishing_duration: 0.35
     return_duration: 0.6
     replan_cutoff: 0.1
-    replan_position: 0.002
-    replan_time: 0.002
-    replan_velocity: 0.02
+    replan_position: 0.005
+    replan_time: 0.005
+    replan_velocity: 0.05
     replan_attempts: 3
     miss_tolerance: 0.03
     adapt_lateral: true

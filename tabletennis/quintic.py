@@ -229,36 +229,38 @@ def min_peak_final_acceleration(duration: float, p_i, v_i, p_f, v_f, a_i=0.0) ->
 
     The acceleration-minimising polynomial of Appendix A: the quintic is affine in a_f, so its peak
     |acceleration| is convex in a_f; the minimum lies in |a_f| <= peak(a_f = 0) (the end acceleration
-    is a_f itself) and is found there by golden-section search, all components at once (about 30
-    exact peak evaluations, to 1e-6 of that bound). Never worse than a_f = 0, and equal to Eq. 5.9
-    where that formula is exact.
+    is a_f itself) and is bracketed there by grid rounds, all components at once: each round
+    evaluates the exact peak at _GRID evenly spaced a_f in one array operation and keeps the two
+    cells around the least (convexity: the minimiser is inside them), until the bracket is within
+    1e-6 of that bound (6 rounds, where a golden-section search took about 30 separate
+    evaluations). Never worse than a_f = 0, and equal to Eq. 5.9 where that formula is exact.
     """
     T = _checked_duration(duration)
     p_i, v_i, p_f, v_f, a_i = _boundary_values(p_i=p_i, v_i=v_i, p_f=p_f, v_f=v_f, a_i=a_i)
     base = quintic_coefficients(duration=T, p_i=p_i, v_i=v_i, a_i=a_i, p_f=p_f, v_f=v_f, a_f=0.0)
     unit = quintic_coefficients(duration=T, p_i=0.0, v_i=0.0, a_i=0.0, p_f=0.0, v_f=0.0,
                                 a_f=1.0)[:, :1]
+    n = base.shape[1]
 
-    def peak(a):
-        return _peak_abs_acceleration(base + a[None, :] * unit, T)
+    def peak(a):   # a (n,) or (m, n): the peak for each
+        a = np.atleast_2d(a)
+        alpha = (base[:, None, :] + a[None, :, :] * unit[:, :, None]).reshape(6, -1)
+        return _peak_abs_acceleration(alpha, T).reshape(a.shape)
 
-    bound = peak(np.zeros(base.shape[1]))
+    bound = peak(np.zeros(n))[0]
     lo, hi = -bound, bound.copy()
-    c, d = hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo)
-    fc, fd = peak(c), peak(d)
+    s = np.linspace(0.0, 1.0, _GRID)[:, None]
+    cols = np.arange(n)
     while np.any(hi - lo > 1e-6 * bound):
-        left = fc < fd                               # the minimum lies in [lo, d]
-        hi = np.where(left, d, hi)
-        lo = np.where(left, lo, c)
-        x = np.where(left, hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo))
-        fx = peak(x)
-        c, d, fc, fd = (np.where(left, x, d), np.where(left, c, x),
-                        np.where(left, fx, fd), np.where(left, fc, fx))
+        grid = lo + s * (hi - lo)                    # (_GRID, n)
+        k = np.argmin(peak(grid), axis=0)
+        lo = grid[np.maximum(k - 1, 0), cols]
+        hi = grid[np.minimum(k + 1, _GRID - 1), cols]
     a_f = 0.5 * (lo + hi)
-    return np.where((bound > 0.0) & (peak(a_f) <= bound), a_f, 0.0)
+    return np.where((bound > 0.0) & (peak(a_f)[0] <= bound), a_f, 0.0)
 
 
-_GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
+_GRID = 33
 
 
 @dataclass(frozen=True)

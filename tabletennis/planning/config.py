@@ -38,7 +38,9 @@ class StageMachineConfig:
     finishing_duration, return_duration: finish posture after the hit, back to rest after that.
     replan_cutoff: no re-planning closer than this to the predicted impact (100 ms, thesis 2.3.1).
     replan_position / replan_time / replan_velocity: a prediction that moved by more than these
-        (m, s, m/s) counts as changed.
+        (m, s, m/s) counts as changed: 5 mm, 5 ms, 0.05 m/s (biomimetic, 200 serves of seed 0: the
+        same outcomes as with 2 mm, 2 ms, 0.02 m/s, returns 4.7 cm from their targets against
+        4.5 cm, 10 % less wall time: the re-plans at nearly every 60 Hz frame were half of it).
     replan_attempts: the strategy draws a re-plan tries after the stroke's own target; after a
         re-plan failed, the next ones (one a 60 Hz frame) try the own target only (serve 130 of
         a biomimetic run: 60 re-plans of 4 failing hit solves each took 4.7 s of wall time).
@@ -103,9 +105,9 @@ class StageMachineConfig:
     finishing_duration: float = 0.35
     return_duration: float = 0.6
     replan_cutoff: float = 0.1
-    replan_position: float = 0.002
-    replan_time: float = 0.002
-    replan_velocity: float = 0.02
+    replan_position: float = 0.005
+    replan_time: float = 0.005
+    replan_velocity: float = 0.05
     replan_attempts: int = 3
     miss_tolerance: float = 0.03
     adapt_lateral: bool = True

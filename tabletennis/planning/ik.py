@@ -64,6 +64,10 @@ class IKConfig:
         J6 at its bound for a low ball's blade tilt while the hit swung it away at 4-6 rad/s: no
         motion reaches that state from inside the limits; 28 such candidates in one refused
         serve.) 0 turns the check off.
+    solver: 'eq_2_7' (default): a solve from a warm start near the new hit (the previous hit of a
+        re-plan) first runs the thesis's own iteration (Eq. 2.7, `HittingIK.iterate`), and SNOPT
+        only when that does not converge inside the joint bounds; 'snopt': SNOPT every time.
+    iterations: at most this many Eq. 2.7 steps before SNOPT takes over.
     """
 
     weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 4.0, 4.0, 4.0)
@@ -72,8 +76,16 @@ class IKConfig:
     limit_margin: float = 0.1
     velocity_fraction: float = 0.9
     runway_time: float = 0.15
+    solver: str = "eq_2_7"
+    iterations: int = 8
 
     def __post_init__(self) -> None:
+        if self.solver not in ("eq_2_7", "snopt"):
+            raise ConfigError(f"IKConfig.solver must be 'eq_2_7' or 'snopt', got {self.solver!r}")
+        if (isinstance(self.iterations, bool) or not isinstance(self.iterations, int)
+                or self.iterations < 1):
+            raise ConfigError(f"IKConfig.iterations must be an integer >= 1, got "
+                              f"{self.iterations!r}")
         if len(self.weights) != 7:
             raise ConfigError(f"IKConfig.weights needs 7 values, got {len(self.weights)}")
         for i, w in enumerate(self.weights):
@@ -109,6 +121,10 @@ class _Program:
         tol = self.owner.config.position_tolerance
         lo = self.owner.q_lo if lo is None else lo
         hi = self.owner.q_hi if hi is None else hi
+        if self.owner.config.solver == "eq_2_7":
+            q = self.owner.iterate(p, n, W, q_com, guess, lo, hi)
+            if q is not None:
+                return q, ""
         self.box.evaluator().set_bounds(lo, hi)
         self.position.evaluator().UpdateLowerBound(p - tol)
         self.position.evaluator().UpdateUpperBound(p + tol)
@@ -213,6 +229,51 @@ class HittingIK:
         """'' if every checked link point and the blade are clear of the table, else which one is
         not (planning/clearance.py)."""
         return self.clearance.violation(q)
+
+    def iterate(self, p, n, W, q_com, q0, lo, hi) -> np.ndarray | None:
+        """The thesis's IK (section 2.3.4, Eq. 2.7) from q0: each step moves to the posture of least
+        comfort cost (q - q_com)^T W (q - q_com) on the constraints linearised at q (the racket
+        centre at p, its normal along n: 5 equations in 7 joints), q += g - W^-1 A^T (A W^-1
+        A^T)^-1 (c + A g) with g = q_com - q, c the constraints' error and A their Jacobian, which
+        is Eq. 2.7's weighted pseudo-inverse step with the whole error as the task-space step. Its
+        fixed point is the program's optimum with the tolerances closed to zero (W (q - q_com) in
+        the range of A^T: the Lagrange condition). A warm start near the answer (a re-plan's last
+        hit) converges in 2-4 steps, about 10x quicker than SNOPT. Returns None, for SNOPT to
+        solve, when q0 is not near (blade 5 cm or 0.3 rad off), the steps do not settle to within
+        a tenth of the tolerances in IKConfig.iterations, or the answer leaves [lo, hi]."""
+        tol_p, tol_n = self.config.position_tolerance, self.config.normal_tolerance
+        e1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        E = np.array([e1, np.cross(n, e1)])       # (2, 3): across the wanted normal
+        w_inv = 1.0 / np.diag(W)
+        q = np.asarray(q0, dtype=float).copy()
+        world = self.plant.world_frame()
+        for k in range(self.config.iterations + 1):
+            self.plant.SetPositions(self.context, q)
+            X = self.arm.racket_frame.CalcPoseInWorld(self.context)
+            z = X.rotation().matrix()[:, 2]
+            e_p = X.translation() - p
+            if k == 0 and (np.max(np.abs(e_p)) > 0.05 or z @ n < np.cos(0.3)):
+                return None
+            c = np.concatenate([e_p, E @ z])
+            if k > 0 and (np.abs(e_p).max() < 0.1 * tol_p and np.abs(c[3:]).max() < 0.1 * tol_n
+                          and np.abs(dq).max() < 1e-3):
+                break
+            if k == self.config.iterations:
+                return None
+            J = self.plant.CalcJacobianSpatialVelocity(self.context, JacobianWrtVariable.kV,
+                                                       self.arm.racket_frame, np.zeros(3), world,
+                                                       world)
+            # dz/dq = w x z = [z]x^T J_w (np.cross is slow on small arrays)
+            Zt = np.array([[0.0, z[2], -z[1]], [-z[2], 0.0, z[0]], [z[1], -z[0], 0.0]])
+            A = np.vstack([J[3:], E @ Zt @ J[:3]])
+            g = q_com - q
+            M = (A * w_inv) @ A.T
+            dq = g - w_inv * (A.T @ np.linalg.solve(M, c + A @ g))
+            q = q + dq
+        if z @ n <= 0.0 or np.any(q < lo - 1e-9) or np.any(q > hi + 1e-9):
+            return None
+        return q
 
     # The solve ----------------------------------------------------------------------------------
     def solve(self, p_WHit, n_WRacket, q_comfort, q_guess=None,

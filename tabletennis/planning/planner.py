@@ -191,7 +191,8 @@ class HitPlanner:
                    q_guess=None, stroke: StrokeKind | None = None, near=None,
                    window: bool = True, branches: bool = False,
                    target: Target | None = None, attempts: int | None = None,
-                   runway: float | None = None) -> Iterator[PlannedHit | Refusal]:
+                   runway: float | None = None, warm: PlannedHit | None = None
+                   ) -> Iterator[PlannedHit | Refusal]:
         """One plan or refusal per strategy draw for the ball's prediction (at most
         target_attempts; a single refusal when the prediction itself cannot be played). stroke:
         the stroke already chosen for this ball (kept near its region, strokes.stroke_for). near:
@@ -205,7 +206,8 @@ class HitPlanner:
         biomimetic run with 8 draws a ball, re-plans that walked the draws up to the stroke's
         own on every 60 Hz frame made a serve take up to 11 s). attempts: the number of draws
         after it (PlannerConfig.target_attempts if None; 0: `target` alone). runway: passed to
-        `branch_plans`."""
+        `branch_plans`. warm: the plan being re-planned; the draw of its target starts its
+        hitting-point solve from warm's (`plan_for`)."""
         p = np.asarray(p_WHit, dtype=float)
         v = np.asarray(v_WHit, dtype=float)
         if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v)) and np.isfinite(t_hit)):
@@ -218,7 +220,8 @@ class HitPlanner:
         for target in distinct_targets(self.strategy, ball_index,
                                        self.target_attempts if attempts is None else attempts,
                                        first=target):
-            planned = self.plan_for(target, t_hit, p, v, ball_index, q_guess, stroke=stroke)
+            planned = self.plan_for(target, t_hit, p, v, ball_index, q_guess, stroke=stroke,
+                                    warm=warm)
             yield planned
             if near is not None and planned.solution is not None:
                 yield self.plan_for(target, t_hit, p, v, ball_index, near, comfort=near,

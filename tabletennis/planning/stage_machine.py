@@ -56,7 +56,7 @@ from tabletennis.planning.planner import (PLANNED_HIT_SIZE, PlannedHit, Refusal,
                                           first_acceptable)
 from tabletennis.planning.rest import fit_rest, follow_through, rest_motion
 from tabletennis.planning.safety import safety_stop
-from tabletennis.planning.stages import Plan, Stage
+from tabletennis.planning.stages import Plan, Stage, moved
 from tabletennis.planning.strokes import STROKES, WAITING_POSTURES, stroke_for
 from tabletennis.quintic import Segment, min_peak_final_acceleration, speed_shapes
 
@@ -279,9 +279,9 @@ class StageMachine(LeafSystem):
                     seg, _ = self._fit_rest(t0, q1, qd1, qdd1, finish, c.finishing_duration)
                 return Stage.FINISHING, replace(plan, segment=seg, t_stage_start=t0)
             if (prediction is not None and prediction[0] - t > c.replan_cutoff
-                    and self._changed(prediction, (hit.t_hit, hit.p_WHit, hit.v_WHit))
+                    and moved(prediction, (hit.t_hit, hit.p_WHit, hit.v_WHit), c)
                     and (plan.failed_replan is None
-                         or self._changed(prediction, plan.failed_replan))):
+                         or moved(prediction, plan.failed_replan, c))):
                 t_hit, p_hit, v_hit = prediction
                 # After a failed re-plan the own target alone; beyond miss_tolerance from the plan
                 # (and the last such search), every draw and posture: the old plan would miss.
@@ -294,7 +294,7 @@ class StageMachine(LeafSystem):
                                             stroke=hit.stroke, near=self._near(hit.q_hit),
                                             window=False, target=hit.target,
                                             branches=full and c.prepare_by_time,
-                                            runway=self.runway,
+                                            runway=self.runway, warm=hit,
                                             attempts=(None if full else c.replan_attempts
                                                       if plan.failed_replan is None else 0)),
                     lambda h: self._hit_check(
@@ -476,15 +476,6 @@ class StageMachine(LeafSystem):
         """The quickest feasible quintic from (q, qd, qdd) at t0 to `goal` at rest, no quicker than
         `nominal` (planning/limits.py); (segment, '') or (the longest tried, why it fails)."""
         return fit_rest(self.feasibility, t0, q, qd, qdd, goal, nominal)
-
-    def _changed(self, prediction, reference) -> bool:
-        """Whether prediction (t_hit, p, v) moved beyond the thresholds from reference (same form)."""
-        c = self.config
-        t_hit, p, v = prediction
-        t_ref, p_ref, v_ref = reference
-        return (abs(t_hit - t_ref) > c.replan_time
-                or np.max(np.abs(p - p_ref)) > c.replan_position
-                or np.max(np.abs(v - v_ref)) > c.replan_velocity)
 
     def _to_rest(self, t: float, plan: Plan, reason: str) -> Plan:
         """Back to the waiting posture from the desired state at t. If no way there fits the limits

@@ -47,3 +47,13 @@ class Plan:
         # update. A Plan is never mutated (updates build a new one with dataclasses.replace), so
         # sharing it is safe, and saves ~90 us per 2 ms update.
         return self
+
+
+def moved(prediction, reference, config) -> bool:
+    """Whether the prediction (t_hit, p_WHit, v_WHit) moved beyond the re-planning thresholds of
+    config (StageMachineConfig.replan_time, _position, _velocity) from reference (the same form)."""
+    t_hit, p, v = prediction
+    t_ref, p_ref, v_ref = reference
+    return (abs(t_hit - t_ref) > config.replan_time
+            or np.max(np.abs(p - p_ref)) > config.replan_position
+            or np.max(np.abs(v - v_ref)) > config.replan_velocity)

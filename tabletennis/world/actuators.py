@@ -58,13 +58,18 @@ class MotorLimits(LeafSystem):
         if self.v_max.shape != (n,) or not (np.all(self.tau_max > 0) and np.all(self.v_max > 0)):
             raise ConfigError(f"MotorLimits needs positive effort and speed limits of one size, got "
                               f"{self.tau_max!r} and {self.v_max!r}")
+        self._k_over_v = self.stall_ratio / self.v_max   # the hot path's constants (`_calc`)
         self._command = self.DeclareVectorInputPort("command", n)
         self._state = self.DeclareVectorInputPort("arm_state", 2 * n)
         self.DeclareVectorOutputPort("torque", n, self._calc)
 
     def _calc(self, context: Context, out: BasicVector) -> None:
+        # available_torque's envelope, inlined (evaluated every plant step: np.clip costs more
+        # than the arithmetic on 7 numbers).
         n = self.tau_max.size
         u = self._command.Eval(context)
-        v = self._state.Eval(context)[n:]
-        lo, hi = available_torque(v, self.tau_max, self.v_max, self.stall_ratio)
+        r = self._state.Eval(context)[n:] * self._k_over_v
+        k, tau = self.stall_ratio, self.tau_max
+        lo = -tau * np.minimum(np.maximum(k + r, -1.0), 1.0)
+        hi = tau * np.minimum(np.maximum(k - r, -1.0), 1.0)
         out.SetFromVector(np.minimum(np.maximum(u, lo), hi))

@@ -112,6 +112,60 @@ def test_config_rejects_bad_weights():
         IKConfig(weights=(1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0))
 
 
+def test_config_rejects_an_unknown_solver_and_bad_iterations():
+    with pytest.raises(ConfigError, match="solver.*'newton'"):
+        IKConfig(solver="newton")
+    with pytest.raises(ConfigError, match="iterations"):
+        IKConfig(iterations=0)
+
+
+def test_the_thesis_iteration_from_a_near_start_meets_the_constraints_at_the_comfort_optimum(ik):
+    # A re-plan: the last hit's posture (SNOPT's) as the start of a hit moved by 4 mm and 0.01 rad.
+    snopt = HittingIK(IKConfig(solver="snopt"), scene=SceneConfig())
+    rng = np.random.default_rng(3)
+    W = ik.W
+    for x, z in ((-0.6, -0.6), (-0.1, -0.4), (0.3, -0.7), (0.7, -0.3)):
+        p, n = np.array([x, -0.15, z]), _unit([0.1 * x, -1.0, 0.2])
+        s = stroke_for(p)
+        last = snopt.solve(p, n, s.comfort)
+        assert last.success, last.reason
+        p2, n2 = p + rng.normal(size=3) * 0.004, _unit(n + rng.normal(size=3) * 0.01)
+        q = ik.iterate(p2, n2, W, s.comfort, last.q, ik.q_lo, ik.q_hi)
+        if np.any(np.minimum(last.q - ik.q_lo, ik.q_hi - last.q) < 1e-6):
+            # A joint at its bound (J6 for x = 0.3): the unbounded iteration passes it and
+            # leaves the hit to SNOPT.
+            assert q is None
+            continue
+        assert q is not None
+        p_WR, z_WR = ik.racket_pose(q)
+        assert np.max(np.abs(p_WR - p2)) < 0.1 * ik.config.position_tolerance
+        assert np.arccos(np.clip(z_WR @ n2, -1, 1)) < 0.1 * ik.config.normal_tolerance
+        # Lagrange: the cost's gradient W (q - q_com) lies in the span of the constraints'
+        # gradients: the racket centre's Jacobian and the normal's two tilts across n2.
+        J = ik.racket_jacobian(q)
+        eps = 1e-6
+        dz = np.array([(ik.racket_pose(q + eps * e)[1] - z_WR) / eps for e in np.eye(7)]).T
+        A = np.vstack([J, dz])
+        g = W @ (q - s.comfort)
+        lam = np.linalg.lstsq(A.T, g, rcond=None)[0]
+        assert np.linalg.norm(A.T @ lam - g) < 0.01 * np.linalg.norm(g)
+        # SNOPT from the same start is cheaper only by what its tolerances' slack is worth to first
+        # order (the multipliers 2 lam of the cost's gradient times the slack, 50 % to spare).
+        other = snopt.solve(p2, n2, s.comfort, last.q)
+        cost = lambda qq: (qq - s.comfort) @ W @ (qq - s.comfort)   # noqa: E731
+        slack = 2 * (np.abs(lam[:3]).sum() * ik.config.position_tolerance
+                     + np.abs(lam[3:]).sum() * ik.config.normal_tolerance * np.sqrt(2))
+        assert cost(other.q) - 1.5 * slack <= cost(q) <= cost(other.q) + 1.5 * slack
+
+
+def test_the_thesis_iteration_leaves_a_far_start_to_snopt(ik):
+    p, n = np.array([0.0, -0.15, -0.5]), _unit([0.0, -1.0, 0.15])
+    s = stroke_for(p)
+    assert ik.iterate(p, n, ik.W, s.comfort, s.comfort + 0.5, ik.q_lo, ik.q_hi) is None
+    r = ik.solve(p, n, s.comfort, s.comfort + 0.5)   # SNOPT then
+    assert r.success, r.reason
+
+
 def test_solve_from_tries_the_guesses_in_turn(ik):
     p, n = np.array([0.15, -0.15, -0.85]), _unit([0.0, -1.0, 0.2])
     s = stroke_for(p)

@@ -42,7 +42,7 @@ class StubPlanner:
         self.calls = []
 
     def candidates(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None, near=None,
-                   window=True, branches=False, target=None, attempts=None, runway=None):
+                   window=True, branches=False, target=None, attempts=None, runway=None, warm=None):
         yield self.plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
 
     def branch_plans(self, planned, runway=None):
@@ -489,7 +489,7 @@ def test_prepare_by_time_aims_the_backswing_at_the_hit_posture_reached_in_time()
 
         def candidates(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None,
                        near=None, window=True, branches=False, target=None, attempts=None,
-                       runway=None):
+                       runway=None, warm=None):
             far = self.plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
             yield far
             if branches:
@@ -521,7 +521,7 @@ class ReplanRecorder(StubPlanner):
 
     def candidates(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None,
                    near=None, window=True, branches=False, target=None, attempts=None,
-                   runway=None):
+                   runway=None, warm=None):
         self.attempts.append(attempts)
         if target is not None and self.fails(attempts):
             yield Refusal("re-plan fails")

@@ -76,3 +76,19 @@ def test_a_plan_six_times_too_fast_for_one_joint_is_followed_only_as_fast_as_its
 
 def test_a_plan_too_fast_for_every_joint_at_once_stays_near_the_limits():
     assert _worst_speed_ratio(list(range(7))) < 1.75
+
+
+@pytest.mark.parametrize("stall_ratio", [1.0, 1.6])
+def test_the_system_clamps_to_the_pure_envelope(stall_ratio):
+    from tabletennis.world.actuators import MotorLimits
+
+    motors = MotorLimits(TAU, V, stall_ratio)
+    ctx = motors.CreateDefaultContext()
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        u, v = rng.normal(size=7) * 2 * TAU, rng.normal(size=7) * 1.5 * V
+        motors.GetInputPort("command").FixValue(ctx, u)
+        motors.GetInputPort("arm_state").FixValue(ctx, np.r_[rng.normal(size=7), v])
+        lo, hi = available_torque(v, TAU, V, stall_ratio)
+        np.testing.assert_allclose(motors.GetOutputPort("torque").Eval(ctx),
+                                   np.clip(u, lo, hi), rtol=0, atol=1e-12)
