@@ -239,6 +239,7 @@ planner:
     direct_when_late: true
     follow_through: 0.12
     cruise_ramp: 0.25
+    rest_cruise: true
     prepare_by_time: true
     runway_from_hitting_stage: true
     prediction_dropout: 0.1

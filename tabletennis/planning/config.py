@@ -89,6 +89,13 @@ class StageMachineConfig:
         The WAM's J1 (2.39 rad/s) bound most refusals of both players; with 0.25, of the first 200
         serves of seed 0 the adaptive player hit 190 against 181 with quintics only. 0: the
         thesis's quintics only.
+    rest_cruise: when the backswing's quintic ends after the hitting stage would start (or fails)
+        and no direct stroke fits either, the preparation is planned again with backswings fitted
+        with the hitting stage's cruise (cruise_ramp) where a quintic runs a joint too fast: from
+        rest to rest a joint then peaks at 1.33x its mean speed, not 1.875x (a far-left ball's
+        backswing, J1 1.0 rad from the waiting posture, took 0.99 s as a quintic, 0.54 s so).
+        Fitting every backswing so lost as many hits as it won: the postures chosen changed, and a
+        late quintic's direct stroke had been the better answer. False: the thesis's quintics.
     feasibility: what every segment is checked against before it runs (planning/limits.py).
     safety_margin, safety_lookahead: the safety stop (thesis 3.3.1): when the desired posture
         safety_lookahead [s] ahead would bring the arm's shapes closer than safety_margin [m] to
@@ -117,6 +124,7 @@ class StageMachineConfig:
     direct_when_late: bool = True
     follow_through: float = 0.12
     cruise_ramp: float = 0.25
+    rest_cruise: bool = True
     prepare_by_time: bool = True
     runway_from_hitting_stage: bool = True
     prediction_dropout: float = 0.1

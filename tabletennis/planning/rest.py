@@ -40,11 +40,15 @@ def rest_motion(t0: float, q, qd, qdd, goal, nominal: float, *, feasibility: Fea
     return first if fallback is None else fallback
 
 
-def fit_rest(feasibility: Feasibility, t0: float, q, qd, qdd, goal, nominal: float):
+def fit_rest(feasibility: Feasibility, t0: float, q, qd, qdd, goal, nominal: float, shape=None):
     """The quickest feasible quintic from (q, qd, qdd) at t0 to `goal` at rest, no quicker than
-    `nominal` (planning/limits.py); (segment, '') or (the longest tried, why it fails)."""
+    `nominal` (planning/limits.py); (segment, '') or (the longest tried, why it fails). shape: if
+    given, each tried quintic is replaced by shape(quintic) (a cruise where it runs too fast)."""
+    if shape is None:
+        return feasibility.fit_rest_segment(
+            lambda a, b: Segment.make(a, b, q, qd, qdd, goal, 0.0, 0.0), t0, nominal)
     return feasibility.fit_rest_segment(
-        lambda a, b: Segment.make(a, b, q, qd, qdd, goal, 0.0, 0.0), t0, nominal)
+        lambda a, b: shape(Segment.make(a, b, q, qd, qdd, goal, 0.0, 0.0)), t0, nominal)
 
 
 def _ladder(t0, q, qd, qdd, goal, nominal, feasibility, clearance, period):

@@ -236,9 +236,9 @@ class StageMachine(LeafSystem):
                 seg, why, q_early = self._prepare(t, q, qd, qdd, stroke, prediction,
                                                   plan.ball_index + 1, t_end)
                 if why:
-                    return Stage.AWAITING, self._refuse(t, replace(plan, ball_index=plan.ball_index
-                                                                   + 1), t_hit,
-                                                        f"the backswing: {why}", stage)
+                    refused = replace(plan, ball_index=plan.ball_index + 1)
+                    return Stage.AWAITING, self._refuse(t, refused, t_hit, f"the backswing: {why}",
+                                                        stage)
                 prepared = replace(plan, segment=seg, t_stage_start=t, hit=None,
                                    ball_index=plan.ball_index + 1,
                                    adapted=(t, prediction, q_early), stroke=stroke.kind)
@@ -248,6 +248,11 @@ class StageMachine(LeafSystem):
                     if direct is not None:
                         return direct
                     prepared = replace(prepared, failed_direct=prediction)
+                    if c.rest_cruise:   # no direct stroke either: backswings that cruise
+                        seg2, why2, q2 = self._prepare(t, q, qd, qdd, stroke, prediction,
+                                                       prepared.ball_index, t_end, cruise=True)
+                        if not why2 and seg2.t1 < seg.t1:
+                            prepared = replace(prepared, segment=seg2, adapted=(t, prediction, q2))
                 return Stage.PREPARATION, prepared
             # The hitting stage starts now.
             ball_index = plan.ball_index + (1 if stage is Stage.AWAITING else 0)
@@ -317,11 +322,12 @@ class StageMachine(LeafSystem):
         return stage, plan
 
     def _prepare(self, t: float, q, qd, qdd, stroke, prediction, ball_index: int,
-                 t_end: float) -> tuple:
+                 t_end: float, cruise: bool = False) -> tuple:
         """(backswing segment, '' or why none is feasible, the hit posture it aims at or None) at
         the first prediction: towards the first strategy draw that plans (adapt_lateral), else the
         stroke's own. prepare_by_time: the first of its postures (HitPlanner.branch_plans) whose
-        backswing ends by t_end, the hitting stage's start, and whose hit then passes its checks."""
+        backswing ends by t_end, the hitting stage's start, and whose hit then passes its checks.
+        cruise: backswings may cruise (`_clear_backswing`)."""
         c = self.config
         first, q_early = None, None   # the first draw's backswing (segment, why), fitted once
         if c.adapt_lateral:
@@ -330,12 +336,12 @@ class StageMachine(LeafSystem):
             if isinstance(early, PlannedHit):
                 q_early = early.q_hit
                 first = self._clear_backswing(t, q, qd, qdd, [self._backswing(stroke, early)],
-                                              t_end - t)
+                                              t_end - t, cruise)
                 hits = (itertools.chain([early], self.planner.branch_plans(early, self.runway))
                         if c.prepare_by_time else ())
                 for hit in hits:
                     seg, why = first if hit is early else self._clear_backswing(
-                        t, q, qd, qdd, [self._backswing(stroke, hit)], t_end - t)
+                        t, q, qd, qdd, [self._backswing(stroke, hit)], t_end - t, cruise)
                     if why or seg.t1 > t_end + c.period:
                         continue
                     start = max(seg.t1, t_end)
@@ -343,7 +349,7 @@ class StageMachine(LeafSystem):
                             start, start, seg.end()[0], 0.0, 0.0, hit), hit):
                         return seg, "", hit.q_hit
         if first is None or first[1]:
-            first = self._clear_backswing(t, q, qd, qdd, [stroke.backswing], t_end - t)
+            first = self._clear_backswing(t, q, qd, qdd, [stroke.backswing], t_end - t, cruise)
         return first[0], first[1], q_early
 
     def _readapt(self, t: float, plan: Plan, prediction, q, qd, qdd) -> Plan:
@@ -372,13 +378,20 @@ class StageMachine(LeafSystem):
             return replace(plan, adapted=(t, prediction, q_last))
         return replace(plan, segment=seg, adapted=(t, prediction, early.q_hit), stroke=stroke.kind)
 
-    def _clear_backswing(self, t, q, qd, qdd, backswings, duration) -> tuple[Segment, str]:
+    def _clear_backswing(self, t, q, qd, qdd, backswings, duration, cruise: bool = False
+                         ) -> tuple[Segment, str]:
         """The first of `backswings` reached within the limits in `duration` with the arm and the
         blade clear of the table and the blade of the links all the way (the backswing is checked
-        before it runs like every other segment), or (the last tried, why none is)."""
+        before it runs), or (the last tried, why none is). cruise: a quintic late (or failing) is
+        fitted with the hitting stage's cruise too (quintic.with_cruise), kept if sooner."""
         seg, why = None, "no backswing"
         for backswing in backswings:
             seg, why = self._fit_rest(t, q, qd, qdd, backswing, duration)
+            if cruise and (why or seg.t1 > t + duration + self.config.period):
+                alt, no = fit_rest(self.feasibility, t, q, qd, qdd, backswing, duration,
+                                   lambda s: self.shapes(s)[-1])
+                if not no and (why or alt.t1 < seg.t1):
+                    seg, why = alt, no
             why = why or self.clearance.segment_violation(seg)
             if not why:
                 return seg, ""
@@ -401,17 +414,15 @@ class StageMachine(LeafSystem):
         """The backswing towards a predicted hit (StageMachineConfig.backswing): 'stroke', the
         stroke's fixed backswing turned about J1 by the hit's J1 offset from the stroke's comfort
         posture (the thesis's lateral displacement); 'hit', back from the hit along its joint
-        velocity by what a constant acceleration from rest covers in the hitting stage (half of
-        qd_hit t_hs), inside the limits: the WAM turns J1 at 2.39 rad/s at most, too slow for a
-        fixed posture's offset from most hits in 0.25-0.35 s."""
+        velocity by what a constant acceleration from rest covers in the hitting stage (qd_hit t_hs
+        / 2), inside the limits: J1 (2.39 rad/s) is too slow for a fixed posture's offset."""
         if self.config.backswing == "stroke":
             return self._lateral(stroke.backswing, early.q_hit[0] - stroke.comfort[0])
         T = self.config.hitting_duration_max
         return np.clip(early.q_hit - 0.5 * T * early.qd_hit, self.limits.q_lo, self.limits.q_hi)
 
     def _near(self, q):
-        """The posture the planner may also pull the hit towards (HitPlanner.candidates' near):
-        where the arm is, with 'hit' backswings; None with the thesis's strokes."""
+        """HitPlanner.candidates' near: where the arm is ('hit' backswings; None with strokes)."""
         return np.asarray(q, dtype=float) if self.config.backswing == "hit" else None
 
     def _hit_check(self, seg: Segment, hit: PlannedHit) -> str:
@@ -462,9 +473,7 @@ class StageMachine(LeafSystem):
 
     def _lateral(self, q, shift: float) -> np.ndarray:
         """Posture q with the base joint J1 turned by `shift`, kept inside the planner's J1 limits."""
-        q = np.array(q, dtype=float)
-        q[0] = float(np.clip(q[0] + shift, self.limits.q_lo[0], self.limits.q_hi[0]))
-        return q
+        return np.r_[np.clip(q[0] + shift, self.limits.q_lo[0], self.limits.q_hi[0]), q[1:]]
 
     def _too_fast(self, seg: Segment) -> str:
         """'' if the hitting quintic stays inside the arm's limits all along (positions, speeds, the

@@ -498,7 +498,7 @@ def test_prepare_by_time_aims_the_backswing_at_the_hit_posture_reached_in_time()
     stroke = stroke_for(P_HIT)
     t_start = 1.5 - 0.35                             # the hitting stage's start
     for by_time in (True, False):
-        sm, ctx = _machine(Branches(), prepare_by_time=by_time)
+        sm, ctx = _machine(Branches(), prepare_by_time=by_time, rest_cruise=False)
         _predict(sm, ctx, 1.5)
         assert _tick(sm, ctx, 0.8) is Stage.PREPARATION
         seg = sm.plan(ctx).segment
@@ -528,6 +528,34 @@ class ReplanRecorder(StubPlanner):
             return
         yield self.plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
 
+
+
+def test_a_late_backswing_with_no_direct_stroke_cruises_and_ends_sooner_within_the_limits():
+    """J1 must turn 2 rad at 2 rad/s at most: the backswing's quintic (peak 1.875x its mean speed)
+    ends 1.7 s after the first prediction; no direct stroke fits. With rest_cruise the
+    preparation's backswing cruises: it ends at least 25 % sooner, inside the speed limit all
+    along."""
+    from dataclasses import replace
+
+    class Far(StubPlanner):
+        limits = replace(LIMITS, v_max=np.array([2.0] + [np.inf] * 6), tau_max=np.full(7, np.inf))
+
+        def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None):
+            hit = super().plan(t_hit, p_WHit, v_WHit, ball_index, q_guess)
+            return replace(hit, q_hit=hit.q_hit + np.array([2.0, 0, 0, 0, 0, 0, 0]))
+
+    ends = {}
+    for cruise in (False, True):
+        sm, ctx = _machine(Far(), prepare_by_time=False, rest_cruise=cruise)
+        _predict(sm, ctx, 1.5)
+        assert _tick(sm, ctx, 0.8) is Stage.PREPARATION
+        seg = sm.plan(ctx).segment
+        ends[cruise] = seg.t1 - 0.8
+        ts = np.linspace(seg.t0, seg.t1, 400)
+        speed = np.max(np.abs([seg.at(float(t))[1][0] for t in ts]))
+        assert speed <= sm.config.feasibility.speed_fraction * 2.0 + 1e-6
+        assert sm.feasibility.check(seg) == ""
+    assert ends[True] < 0.75 * ends[False]
 
 def _stroke_under_way(planner):
     sm, ctx = _machine(planner, adapt_lateral=False)
