@@ -7,7 +7,8 @@ pydrake InverseKinematics program, built once and updated per solve.
           q_lo + margin <= q <= q_hi - margin                (joint limits)
 
 The rotation of the blade about n_rd is left free and settled by the cost, as in the thesis. Solved by
-SNOPT, warm-started from the previous solution (or the comfort posture). The position constraint's
+SNOPT, warm-started from the previous solution (or the comfort posture); from a warm start near the
+new hit (a re-plan) first by the thesis's own iteration, Eq. 2.7 (`HittingIK.iterate`). The position constraint's
 bounds and the cost's coefficients are updated in place; the normal constraint (whose direction is a
 constructor argument in Drake) is removed and added again, which costs a few microseconds.
 
@@ -237,8 +238,9 @@ class HittingIK:
         A^T)^-1 (c + A g) with g = q_com - q, c the constraints' error and A their Jacobian, which
         is Eq. 2.7's weighted pseudo-inverse step with the whole error as the task-space step. Its
         fixed point is the program's optimum with the tolerances closed to zero (W (q - q_com) in
-        the range of A^T: the Lagrange condition). A warm start near the answer (a re-plan's last
-        hit) converges in 2-4 steps, about 10x quicker than SNOPT. Returns None, for SNOPT to
+        the range of A^T: the Lagrange condition). From a warm start near the answer (a re-plan's
+        last hit) most solves settle in 3-6 steps, 0.4 ms against SNOPT's 2.5-5 ms (a hit moved by
+        4 mm and 0.01 rad: 148 of 160 within 8 steps). Returns None, for SNOPT to
         solve, when q0 is not near (blade 5 cm or 0.3 rad off), the steps do not settle to within
         a tenth of the tolerances in IKConfig.iterations, or the answer leaves [lo, hi]."""
         tol_p, tol_n = self.config.position_tolerance, self.config.normal_tolerance
@@ -268,8 +270,10 @@ class HittingIK:
             Zt = np.array([[0.0, z[2], -z[1]], [-z[2], 0.0, z[0]], [z[1], -z[0], 0.0]])
             A = np.vstack([J[3:], E @ Zt @ J[:3]])
             g = q_com - q
-            M = (A * w_inv) @ A.T
-            dq = g - w_inv * (A.T @ np.linalg.solve(M, c + A @ g))
+            try:
+                dq = g - w_inv * (A.T @ np.linalg.solve((A * w_inv) @ A.T, c + A @ g))
+            except np.linalg.LinAlgError:   # a singular posture (Eq. 2.7's caveat): SNOPT's turn
+                return None
             q = q + dq
         if z @ n <= 0.0 or np.any(q < lo - 1e-9) or np.any(q > hi + 1e-9):
             return None
