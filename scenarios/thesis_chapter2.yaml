@@ -190,6 +190,8 @@ planner:
     runway_time: 0.15
     solver: eq_2_7
     iterations: 8
+    near_position: 0.15
+    near_angle: 0.35
   clearance:
     link_margin: 0.01
     blade_margin: 0.01

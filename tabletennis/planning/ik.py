@@ -69,6 +69,10 @@ class IKConfig:
         re-plan) first runs the thesis's own iteration (Eq. 2.7, `HittingIK.iterate`), and SNOPT
         only when that does not converge inside the joint bounds; 'snopt': SNOPT every time.
     iterations: at most this many Eq. 2.7 steps before SNOPT takes over.
+    near_position, near_angle: a warm start counts as near when its blade centre is within this of
+        the new hit on every axis [m] and its normal within this angle [rad]. From 12 cm and 0.2 rad
+        away (the adaptive player's neighbouring hitting times) 136 of 160 solves settled within 8
+        steps, at the same comfort cost as SNOPT's (median 0.02 above, its tolerances' slack).
     """
 
     weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 4.0, 4.0, 4.0)
@@ -79,6 +83,8 @@ class IKConfig:
     runway_time: float = 0.15
     solver: str = "eq_2_7"
     iterations: int = 8
+    near_position: float = 0.15
+    near_angle: float = 0.35
 
     def __post_init__(self) -> None:
         if self.solver not in ("eq_2_7", "snopt"):
@@ -91,6 +97,8 @@ class IKConfig:
             raise ConfigError(f"IKConfig.weights needs 7 values, got {len(self.weights)}")
         for i, w in enumerate(self.weights):
             require_positive("IKConfig", **{f"weights[{i}]": w})
+        require_positive("IKConfig", near_position=self.near_position,
+                         near_angle=self.near_angle)
         require_positive("IKConfig", position_tolerance=self.position_tolerance,
                          normal_tolerance=self.normal_tolerance,
                          velocity_fraction=self.velocity_fraction)
@@ -240,9 +248,9 @@ class HittingIK:
         fixed point is the program's optimum with the tolerances closed to zero (W (q - q_com) in
         the range of A^T: the Lagrange condition). From a warm start near the answer (a re-plan's
         last hit) most solves settle in 3-6 steps, 0.4 ms against SNOPT's 2.5-5 ms (a hit moved by
-        4 mm and 0.01 rad: 148 of 160 within 8 steps). Returns None, for SNOPT to
-        solve, when q0 is not near (blade 5 cm or 0.3 rad off), the steps do not settle to within
-        a tenth of the tolerances in IKConfig.iterations, or the answer leaves [lo, hi]."""
+        4 mm and 0.01 rad: 148 of 160 within 8 steps). Returns None, for SNOPT to solve, when q0
+        is not near (IKConfig.near_position, near_angle), the steps do not settle to within a
+        tenth of the tolerances in IKConfig.iterations, or the answer leaves [lo, hi]."""
         tol_p, tol_n = self.config.position_tolerance, self.config.normal_tolerance
         e1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
         e1 /= np.linalg.norm(e1)
@@ -255,7 +263,8 @@ class HittingIK:
             X = self.arm.racket_frame.CalcPoseInWorld(self.context)
             z = X.rotation().matrix()[:, 2]
             e_p = X.translation() - p
-            if k == 0 and (np.max(np.abs(e_p)) > 0.05 or z @ n < np.cos(0.3)):
+            if k == 0 and (np.max(np.abs(e_p)) > self.config.near_position
+                           or z @ n < np.cos(self.config.near_angle)):
                 return None
             c = np.concatenate([e_p, E @ z])
             if k > 0 and (np.abs(e_p).max() < 0.1 * tol_p and np.abs(c[3:]).max() < 0.1 * tol_n
