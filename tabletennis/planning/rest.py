@@ -44,9 +44,7 @@ def fit_rest(feasibility: Feasibility, t0: float, q, qd, qdd, goal, nominal: flo
     """The quickest feasible quintic from (q, qd, qdd) at t0 to `goal` at rest, no quicker than
     `nominal` (planning/limits.py); (segment, '') or (the longest tried, why it fails). shape: if
     given, each tried quintic is replaced by shape(quintic) (a cruise where it runs too fast)."""
-    if shape is None:
-        return feasibility.fit_rest_segment(
-            lambda a, b: Segment.make(a, b, q, qd, qdd, goal, 0.0, 0.0), t0, nominal)
+    shape = shape or (lambda seg: seg)
     return feasibility.fit_rest_segment(
         lambda a, b: shape(Segment.make(a, b, q, qd, qdd, goal, 0.0, 0.0)), t0, nominal)
 
