@@ -44,9 +44,10 @@ class StageMachineConfig:
     replan_attempts: the strategy draws a re-plan tries after the stroke's own target; after a
         re-plan failed, the next ones (one a 60 Hz frame) try the own target only (serve 130 of
         a biomimetic run: 60 re-plans of 4 failing hit solves each took 4.7 s of wall time).
-    miss_tolerance: ... unless the ball is predicted this far [m] from the stroke's planned hitting
-        point (and from where such a search last failed): then every draw and IK branch (the
-        old plan would miss it; the blade's sweet spot is a few cm).
+    miss_tolerance: a re-plan after a failed one tries every draw and IK branch, not the own
+        target alone, when the ball is predicted more than this [m] from the stroke's planned
+        hitting point (and from where such a search last failed): the old plan would miss it; the
+        blade's sweet spot is a few cm.
     adapt_lateral: turn the stroke's backswing and finish about the base joint J1 by as much as the
         predicted hit's J1 differs from the comfort posture's (the thesis's preparation stage: "the
         amplitude of the lateral displacements ... depends on the ball's flight direction", section
