@@ -61,12 +61,6 @@ from tabletennis.planning.strokes import STROKES, WAITING_POSTURES, stroke_for
 from tabletennis.quintic import Segment, min_peak_final_acceleration, speed_shapes
 
 
-def _same_prediction(a, b) -> bool:
-    """Whether two predictions (t_hit, p_WHit, v_WHit) are the very same frame's (None: no)."""
-    return (a is not None and b is not None and a[0] == b[0]
-            and np.array_equal(a[1], b[1]) and np.array_equal(a[2], b[2]))
-
-
 _EPS = 1e-9   # s: comparisons of times tolerate rounding (1.5 - 1.15 > 0.35 in floats)
 
 
@@ -225,10 +219,9 @@ class StageMachine(LeafSystem):
                     plan = self._readapt(t, plan, prediction, q, qd, qdd)
                     late = plan.segment.t1 > t_hit - c.hitting_duration_max + c.period
                     if c.direct_when_late and late:
-                        direct = self._direct(t, plan, prediction, q, qd, qdd, plan.ball_index)
-                        if direct is not None:
-                            return direct
-                        plan = replace(plan, failed_direct=prediction)
+                        plan = self._direct(t, plan, prediction, q, qd, qdd, plan.ball_index)
+                        if isinstance(plan, tuple):
+                            return plan
                     return stage, plan
                 # Awaiting -> Preparation: to the stroke's backswing by the hitting stage's start.
                 stroke = stroke_for(p_hit)
@@ -243,11 +236,10 @@ class StageMachine(LeafSystem):
                                    ball_index=plan.ball_index + 1,
                                    adapted=(t, prediction, q_early), stroke=stroke.kind)
                 if c.direct_when_late and seg.t1 > t_end + c.period:
-                    direct = self._direct(t, prepared, prediction, q, qd, qdd,
-                                          prepared.ball_index)
-                    if direct is not None:
-                        return direct
-                    prepared = replace(prepared, failed_direct=prediction)
+                    prepared = self._direct(t, prepared, prediction, q, qd, qdd,
+                                            prepared.ball_index)
+                    if isinstance(prepared, tuple):
+                        return prepared
                     if c.rest_cruise:   # no direct stroke either: backswings that cruise
                         seg2, why2, q2 = self._prepare(t, q, qd, qdd, stroke, prediction,
                                                        prepared.ball_index, t_end, cruise=True)
@@ -437,13 +429,16 @@ class StageMachine(LeafSystem):
     def _direct(self, t: float, plan: Plan, prediction, q, qd, qdd, ball_index: int):
         """(Stage.HITTING, plan) with one quintic from now to the hit if that is within the limits
         (StageMachineConfig.direct_when_late: the backswing cannot be reached before the hitting
-        stage would start), else None. A prediction it failed for is not tried again
-        (plan.failed_direct): the predictor holds each 60 Hz frame's prediction over eight 2 ms
-        updates, and each try is a full candidate search (a quarter of a biomimetic serve's time
-        went on repeating them)."""
-        if _same_prediction(prediction, plan.failed_direct):
-            return None
+        stage would start), else the plan, with plan.failed_direct the prediction searched for.
+        It is searched again once the ball is predicted more than miss_tolerance from there (or
+        50 ms sooner or later): a full candidate search takes ~0.2 s when every draw fails, and
+        repeated on each 60 Hz frame it made a refused serve take 10-12 s (biomimetic serves 469,
+        926 of seed 0 with a 2 m wide window)."""
         t_hit, p_hit, v_hit = prediction
+        f = plan.failed_direct
+        if f is not None and abs(t_hit - f[0]) <= 0.05 and (
+                np.linalg.norm(p_hit - f[1]) <= self.config.miss_tolerance):
+            return plan
         q_early = plan.adapted[2] if plan.adapted else None
         planned = first_acceptable(
             self.planner.candidates(t_hit, p_hit, v_hit, ball_index, q_early, stroke=plan.stroke,
@@ -451,7 +446,7 @@ class StageMachine(LeafSystem):
                                     runway=self.runway),
             lambda h: self._hit_check(self._hitting_segment(t, t, q, qd, qdd, h, direct=True), h))
         if isinstance(planned, Refusal):
-            return None
+            return replace(plan, failed_direct=prediction)
         seg = self._hitting_segment(t, t, q, qd, qdd, planned, direct=True)
         return Stage.HITTING, replace(plan, segment=seg, t_stage_start=t, hit=planned,
                                       ball_index=ball_index, last_reason="", direct=True)

@@ -39,7 +39,7 @@ class Plan:
     adapted: tuple | None = None     # (time, prediction, its hit's q) the backswing aims at
     stroke: object = None            # the StrokeKind chosen for the ball being prepared for
     direct: bool = False             # the hitting quintic runs from where the arm was to the hit
-    failed_direct: tuple | None = None   # the prediction a direct hit last failed for (not retried)
+    failed_direct: tuple | None = None   # the prediction a direct hit was last searched for in vain
     searched: np.ndarray | None = None   # p_WHit of a re-plan's last failed full search
 
     def __deepcopy__(self, memo) -> "Plan":

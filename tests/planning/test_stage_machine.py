@@ -378,6 +378,31 @@ def test_a_failed_replan_keeps_the_plan_and_is_not_retried_for_the_same_predicti
     assert len(planner.calls) == 3
 
 
+def test_a_failed_direct_stroke_is_searched_again_only_once_the_ball_moved_away():
+    """A direct stroke's full search that failed is not repeated on every 60 Hz frame: only once
+    the ball is predicted more than miss_tolerance (3 cm) away, or 50 ms sooner or later."""
+    planner = StubPlanner(refuse=True)
+    sm, ctx = _machine(planner)
+    plan = sm.plan(ctx)
+    q, qd, qdd = plan.segment.at(1.0)
+    tol = sm.config.miss_tolerance
+
+    def search(t_hit, dx, plan):
+        out = sm._direct(1.0, plan, (t_hit, P_HIT + [dx, 0, 0], V_IN), q, qd, qdd, 1)
+        assert not isinstance(out, tuple)              # the stub refuses every hit
+        return out
+
+    plan = search(1.5, 0.0, plan)
+    assert len(planner.calls) == 1 and plan.failed_direct[0] == 1.5
+    plan = search(1.52, 0.9 * tol, plan)               # a frame later, moved a little: no search
+    assert len(planner.calls) == 1 and plan.failed_direct[0] == 1.5
+    plan = search(1.5, 1.1 * tol, plan)                # beyond miss_tolerance: searched again
+    assert len(planner.calls) == 2
+    np.testing.assert_allclose(plan.failed_direct[1], P_HIT + [1.1 * tol, 0, 0])
+    plan = search(1.56, 1.1 * tol, plan)               # 60 ms later: searched again
+    assert len(planner.calls) == 3
+
+
 def test_a_refusal_near_a_joint_limit_comes_to_rest_within_the_limits():
     """The desired state at a refusal mid-backswing in serve 160 of the biomimetic 1000-serve run:
     J5 6 mm inside its planner limit and moving towards it, large accelerations from a short refit.
