@@ -163,11 +163,11 @@ planner:
   plane:
     y: -0.15
     x_range:
-    - -0.9
-    - 0.9
+    - -1.0
+    - 1.0
     z_range:
     - -0.85
-    - -0.15
+    - -0.1
   hit:
     tolerance: 0.002
     max_iterations: 12

@@ -121,13 +121,17 @@ class HittingPlaneConfig:
     y: the plane's position, between the robot's base (y = 0) and the robot-side end line
         (SceneConfig.y_robot_end = -0.30): -0.15 puts it 15 cm behind the end line, inside the arm's
         reach with the arm clear of the table (the READY posture's racket is at y = -0.07).
-    x_range, z_range: the part of the plane the planner accepts (the thesis's hitting plane was 1.8 m
-        long, section 2.4.1; z is measured in the world frame, the table top is at -0.90).
+    x_range, z_range: the part of the plane the planner accepts: the thesis's simulated one, 2 m x
+        0.75 m (section 2.4.1: the serves pass the robot's end of the table "in an area of
+        approximately 2 m x 0.75 m. This area serves as the virtual hitting plane"; its real robot
+        covered 1.8 m), from 5 cm above the table's top (z in the world frame; the top is at
+        -0.90). It was 1.8 m x 0.7 m (x +-0.9, z up to -0.15) until biomimetic serves of seed 0
+        that crossed just outside it (156 of 1000) showed 19 of 42 returnable within the limits.
     """
 
     y: float = -0.15
-    x_range: tuple[float, float] = (-0.9, 0.9)
-    z_range: tuple[float, float] = (-0.85, -0.15)
+    x_range: tuple[float, float] = (-1.0, 1.0)
+    z_range: tuple[float, float] = (-0.85, -0.10)
 
     def __post_init__(self) -> None:
         for name, (lo, hi) in (("x_range", self.x_range), ("z_range", self.z_range)):
