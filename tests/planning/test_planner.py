@@ -69,11 +69,11 @@ def test_a_target_the_arm_cannot_play_falls_back_to_another_draw():
 def test_a_stroke_under_way_follows_its_ball_out_of_the_accepted_area(planner):
     """The accepted area decides which balls a stroke starts for; a re-plan (window=False) follows
     a ball whose prediction moved just outside it while the arm can reach it (serve 39 of the
-    biomimetic's 1000: 7 cm past x = -0.9, missed on the old plan, now hit), and still refuses
-    one the arm cannot reach."""
+    biomimetic's 1000: 7 cm past x = -0.9, the edge then, missed on the old plan, now hit; here
+    3 cm past x = -1.0), and still refuses one the arm cannot reach."""
     from tabletennis.planning.planner import first_acceptable
 
-    p, v = np.array([-0.95, -0.15, -0.55]), np.array([-0.3, 4.0, -0.5])
+    p, v = np.array([-1.03, -0.15, -0.55]), np.array([-0.3, 4.0, -0.5])
     assert not planner.plane.contains(p)
     inside = first_acceptable(planner.candidates(2.0, p, v, 0))
     assert isinstance(inside, Refusal) and "outside the hitting plane" in inside.reason
