@@ -10,11 +10,10 @@ the 1.1 m x 0.3 m area, no air drag, the player given the ball's true state, the
 of the opponent's court. Steps (each resumable in DIR, default out/momp_3_3_3):
 
   1. the movement library: `primitives` (300) hitting primitives from the strokes with which the
-     analytical player (`--demos-player`) returned serves within the arm's limits. The thesis
-     sampled "successful strokes of the analytical robot table tennis player" (its biomimetic
-     one); on this setup our adaptive player returns ~100 % of the serves at 0.35 s a serve, the
-     biomimetic one ~65 % at 2.3 s (20 serves each), a tenth of the demonstrations a second, so
-     the adaptive player is the default demonstrator and the biomimetic one the thesis's option
+     analytical player (`--demos-player`) returned serves within the arm's limits: by default the
+     thesis's, which sampled "successful strokes of the analytical robot table tennis player"
+     of its chapter 2 (our biomimetic player: it returns ~75 % of these serves, at ~1 s a serve);
+     `--demos-player adaptive` for ours that chooses its hitting point (~99 %, 0.5 s)
      (evaluation/demos.py; the serves drawn with the scenario's seed + 1000, so that no
      demonstrated serve is played again below), or the library `--library` names;
   2. single primitives: `singles` primitives drawn at random, each playing `single_balls`
@@ -48,8 +47,9 @@ from tabletennis.primitives.library import save_library
 from tabletennis.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
-#: The share of serves each demonstrator returns within the limits here (the first batch's size).
-RETURN_RATE = {"adaptive": 0.9, "biomimetic": 0.3}
+#: About the share of serves each demonstrator returns within the limits here, a little under what
+#: was measured (biomimetic 373 of 500 serves of seed 1000): the first batch's size.
+RETURN_RATE = {"adaptive": 0.9, "biomimetic": 0.6}
 THESIS = {"single_min": 0.23, "single_max": 0.89, "success_before": 0.67, "success_after": 0.94,
           "pruned_fraction": 0.27, "pruned_mean_success": 0.30, "trials": 1000}
 
@@ -110,7 +110,7 @@ def singles(learner: Learner, *, count: int, balls: int, seed: int, out: Path) -
 
 
 def run(*, quick: bool = False, out: Path | None = None, library: Path | None = None,
-        demos_player: str = "adaptive", trials: int | None = None, seed: int = 0,
+        demos_player: str = "biomimetic", trials: int | None = None, seed: int = 0,
         verbose: bool = True) -> dict:
     t0 = time.perf_counter()
     out = Path(out or ROOT / "out" / ("momp_3_3_3_quick" if quick else "momp_3_3_3"))
@@ -170,7 +170,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--library", type=Path, default=None,
                         help="a movement library (or demonstrations file) instead of recording one")
-    parser.add_argument("--demos-player", choices=("adaptive", "biomimetic"), default="adaptive",
+    parser.add_argument("--demos-player", choices=("adaptive", "biomimetic"), default="biomimetic",
                         help="whose returns make the library (module docstring)")
     parser.add_argument("--trials", type=int, default=None)
     parser.add_argument("--seed", type=int, default=0)
