@@ -147,12 +147,13 @@ def audit_serve(serve, planner: HitPlanner, waiting_posture, config: AuditConfig
     starts = [s.comfort for s in STROKES.values()] + [q0]
     for t_hit, p_hit, v_hit in zip(times, p, v):
         for target in _targets(planner):
-            planned = None
-            for guess in starts:
+            planned, solution = None, None
+            for guess in starts:   # the hit's solve is the same from every start: done once
                 planned = planner.plan_for(target, float(t_hit), p_hit, v_hit, 0, guess,
-                                           starts=1)
+                                           starts=1, solution=solution)
                 if isinstance(planned, PlannedHit) or planned.reason.startswith("no return"):
                     break
+                solution = planned.solution
             if not isinstance(planned, PlannedHit):
                 why = planned.reason
                 kind = ("no return" if why.startswith("no return") else
