@@ -62,6 +62,7 @@ from tabletennis.quintic import Segment, min_peak_final_acceleration, speed_shap
 
 
 _EPS = 1e-9   # s: comparisons of times tolerate rounding (1.5 - 1.15 > 0.35 in floats)
+_NEW_T_HIT = 0.05   # s: a prediction whose hitting time moved more is searched afresh
 
 
 class StageMachine(LeafSystem):
@@ -193,7 +194,7 @@ class StageMachine(LeafSystem):
         c = self.config
         q, qd, qdd = plan.segment.at(t)
         if stage is Stage.AWAITING or stage is Stage.PREPARATION:
-            fresh = prediction is not None and abs(prediction[0] - plan.refused_t_hit) > 0.05
+            fresh = prediction is not None and abs(prediction[0] - plan.refused_t_hit) > _NEW_T_HIT
             if not fresh:
                 if stage is Stage.PREPARATION and t - plan.t_predicted > c.prediction_dropout:
                     # The ball was lost: back to rest.
@@ -219,9 +220,10 @@ class StageMachine(LeafSystem):
                     plan = self._readapt(t, plan, prediction, q, qd, qdd)
                     late = plan.segment.t1 > t_hit - c.hitting_duration_max + c.period
                     if c.direct_when_late and late:
-                        plan = self._direct(t, plan, prediction, q, qd, qdd, plan.ball_index)
-                        if isinstance(plan, tuple):
-                            return plan
+                        direct = self._direct(t, plan, prediction, q, qd, qdd, plan.ball_index)
+                        if isinstance(direct, tuple):
+                            return direct
+                        plan = direct
                     return stage, plan
                 # Awaiting -> Preparation: to the stroke's backswing by the hitting stage's start.
                 stroke = stroke_for(p_hit)
@@ -236,10 +238,11 @@ class StageMachine(LeafSystem):
                                    ball_index=plan.ball_index + 1,
                                    adapted=(t, prediction, q_early), stroke=stroke.kind)
                 if c.direct_when_late and seg.t1 > t_end + c.period:
-                    prepared = self._direct(t, prepared, prediction, q, qd, qdd,
-                                            prepared.ball_index)
-                    if isinstance(prepared, tuple):
-                        return prepared
+                    direct = self._direct(t, prepared, prediction, q, qd, qdd,
+                                          prepared.ball_index)
+                    if isinstance(direct, tuple):
+                        return direct
+                    prepared = direct
                     if c.rest_cruise:   # no direct stroke either: backswings that cruise
                         seg2, why2, q2 = self._prepare(t, q, qd, qdd, stroke, prediction,
                                                        prepared.ball_index, t_end, cruise=True)
@@ -436,7 +439,7 @@ class StageMachine(LeafSystem):
         926 of seed 0 with a 2 m wide window)."""
         t_hit, p_hit, v_hit = prediction
         f = plan.failed_direct
-        if f is not None and abs(t_hit - f[0]) <= 0.05 and (
+        if f is not None and abs(t_hit - f[0]) <= _NEW_T_HIT and (
                 np.linalg.norm(p_hit - f[1]) <= self.config.miss_tolerance):
             return plan
         q_early = plan.adapted[2] if plan.adapted else None
