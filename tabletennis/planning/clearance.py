@@ -87,6 +87,7 @@ class TableClearance:
         self.plant, self.arm = plant, arm
         self._context = plant.GetMyMutableContextFromRoot(self._diagram.CreateDefaultContext())
         self._inspector = scene_graph.model_inspector()
+        self._last_pairs = None   # ((posture bytes, cap), pairs) of the posture last set (_pairs)
         self._blade = g["racket_blade"]
         self._obstacles = {g["table"], g["net"]}
         self.limits = arm_limits(plant, arm.wam)
@@ -109,7 +110,11 @@ class TableClearance:
         """(signed distance, margin, arm shape id, other id) of each arm shape within `cap` of
         the table or the net, and of the blade within cap of a link (the links among themselves
         are filtered by the model file, the blade from link 7 here)."""
-        self.plant.SetPositions(self._context, self.arm.wam, np.asarray(q, dtype=float))
+        q = np.asarray(q, dtype=float)
+        key = (q.tobytes(), cap)
+        if self._last_pairs is not None and self._last_pairs[0] == key:
+            return self._last_pairs[1]   # the same posture again (an arm at rest): its context too
+        self._set(q)
         query = self.plant.get_geometry_query_input_port().Eval(self._context)
         c = self.config
         obstacles, blade = self._obstacles, self._blade
@@ -122,7 +127,14 @@ class TableClearance:
                 out.append((pair.distance, c.blade_margin if a == blade else c.link_margin, a, b))
             elif a == blade or b == blade:
                 out.append((pair.distance, c.self_margin, blade, b if a == blade else a))
+        self._last_pairs = (key, out)
         return out
+
+    def _set(self, q) -> None:
+        """Sets the posture of this object's context (every setter goes through here, so that the
+        memo of the last posture's pairs, which leaves that posture set, stays true)."""
+        self._last_pairs = None
+        self.plant.SetPositions(self._context, self.arm.wam, q)
 
     def _under(self) -> float:
         """How far below the playing surface the blade's centre is while over the table's outline
@@ -221,7 +233,7 @@ class TableClearance:
             err = goal - self._centre(q)
             if np.max(np.abs(err)) < 0.005:
                 break
-            self.plant.SetPositions(self._context, self.arm.wam, q)
+            self._set(q)
             J = self.plant.CalcJacobianTranslationalVelocity(
                 self._context, JacobianWrtVariable.kV, self.arm.racket_frame, np.zeros(3),
                 self.plant.world_frame(), self.plant.world_frame())
@@ -230,5 +242,5 @@ class TableClearance:
         return q
 
     def _centre(self, q) -> np.ndarray:
-        self.plant.SetPositions(self._context, self.arm.wam, np.asarray(q, dtype=float))
+        self._set(np.asarray(q, dtype=float))
         return self.arm.racket_frame.CalcPoseInWorld(self._context).translation().copy()

@@ -15,7 +15,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from tabletennis.planning.stages import Plan, Stage
+from tabletennis.planning.stages import Plan, Stage, state_at
 from tabletennis.quintic import Segments
 
 
@@ -28,7 +28,9 @@ def safety_stop(t: float, stage: Stage, plan: Plan, *, config, clearance, rest, 
     c = config
     if t < plan.stop_until:
         return stage, plan
-    q_next = plan.segment.at(t + c.period)[0]
+    k = round(t / c.period)   # on the update grid the next update's time is Drake's (k + 1) period
+    t_next = (k + 1) * c.period if abs(t - k * c.period) < 1e-9 else t + c.period
+    q_next = state_at(plan.segment, t_next)[0]
     lim = clearance.limits
     why = ""
     if np.any(q_next < lim.q_lo - 1e-6) or np.any(q_next > lim.q_hi + 1e-6):

@@ -56,7 +56,7 @@ from tabletennis.planning.planner import (PLANNED_HIT_SIZE, PlannedHit, Refusal,
                                           first_acceptable)
 from tabletennis.planning.rest import fit_rest, follow_through, rest_motion
 from tabletennis.planning.safety import safety_stop
-from tabletennis.planning.stages import Plan, Stage, moved
+from tabletennis.planning.stages import Plan, Stage, moved, state_at
 from tabletennis.planning.strokes import STROKES, WAITING_POSTURES, stroke_for
 from tabletennis.quintic import Segment, min_peak_final_acceleration, speed_shapes
 
@@ -145,11 +145,11 @@ class StageMachine(LeafSystem):
 
     # Outputs ------------------------------------------------------------------------------------
     def _calc_desired_state(self, context, output: BasicVector) -> None:
-        q, qd, _ = self.plan(context).segment.at(context.get_time())
+        q, qd, _ = state_at(self.plan(context).segment, context.get_time())
         output.SetFromVector(np.concatenate([q, qd]))
 
     def _calc_desired_acceleration(self, context, output: BasicVector) -> None:
-        _, _, qdd = self.plan(context).segment.at(context.get_time())
+        _, _, qdd = state_at(self.plan(context).segment, context.get_time())
         output.SetFromVector(qdd)
 
     def _calc_stage(self, context, output: BasicVector) -> None:
@@ -192,7 +192,7 @@ class StageMachine(LeafSystem):
     def step(self, t: float, stage: Stage, plan: Plan, prediction) -> tuple[Stage, Plan]:
         """One update: (stage, plan) at time t given the prediction (t_hit, p_WHit, v_WHit) or None."""
         c = self.config
-        q, qd, qdd = plan.segment.at(t)
+        q, qd, qdd = state_at(plan.segment, t)
         if stage is Stage.AWAITING or stage is Stage.PREPARATION:
             fresh = prediction is not None and abs(prediction[0] - plan.refused_t_hit) > _NEW_T_HIT
             if not fresh:

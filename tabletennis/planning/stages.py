@@ -49,6 +49,25 @@ class Plan:
         return self
 
 
+_RECENT: list = []   # (segment, t, state) of the last few state_at evaluations, newest first
+
+
+def state_at(segment, t: float):
+    """segment.at(t), remembered for the last four (segment, t): in one 2 ms step the machine's two
+    desired-state outputs, its update and the safety stop ask for the same state of the same
+    segment (the stop's look one step ahead is the next step's own). The arrays are read-only: they
+    are shared by every caller."""
+    for seg, t_seen, state in _RECENT:
+        if seg is segment and t_seen == t:
+            return state
+    state = segment.at(t)
+    for a in state:
+        a.setflags(write=False)
+    _RECENT.insert(0, (segment, t, state))
+    del _RECENT[4:]
+    return state
+
+
 def moved(prediction, reference, config) -> bool:
     """Whether the prediction (t_hit, p_WHit, v_WHit) moved beyond the re-planning thresholds of
     config (StageMachineConfig.replan_time, _position, _velocity) from reference (the same form)."""

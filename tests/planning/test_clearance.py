@@ -120,3 +120,20 @@ def test_the_safety_stop_keeps_a_motion_aimed_into_the_table_out_of_it():
     assert "safety stop" in final.last_reason
     assert lowest > 0.0                       # the desired motion never reached the table
     assert np.allclose(q, READY, atol=1e-6)   # and it went back to rest
+
+
+def test_a_posture_asked_for_again_after_another_is_measured_again():
+    """The last posture's pairs are remembered (an arm at rest is asked about the same posture every
+    safety period); a posture set by anything else in between must not leave them standing, or the
+    blade's depth under the table would be read at that other posture."""
+    under = next(q for q in _near_table_postures() if "under the table" in ZERO.violation(q))
+    fresh = TableClearance(ClearanceConfig(link_margin=0.0, blade_margin=0.0), scene=SCENE)
+    expected = fresh.proximity(under)
+    assert expected < 0.0
+    assert ZERO.proximity(under) == expected
+    assert ZERO.proximity(under) == expected          # remembered
+    ZERO._centre(READY)                                # another posture set in between
+    assert ZERO.proximity(under) == expected
+    ZERO.lift(READY, 0.1)
+    assert "under the table" in ZERO.violation(under)
+    assert ZERO.distance(READY) == fresh.distance(READY)

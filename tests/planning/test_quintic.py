@@ -280,3 +280,16 @@ def test_speed_shapes_add_a_cruise_only_when_the_quintic_is_too_fast():
     assert len(two) == 2 and two[0] is seg
     ts = np.linspace(0.0, 0.4, 2001)                              # 1 / (0.75 x 0.4) = 3.33
     assert np.max(np.abs(two[1].sample(ts)[1])) == pytest.approx(1.0 / 0.3, rel=1e-3)
+
+
+def test_state_at_is_segment_at_remembered_per_segment_and_time():
+    from tabletennis.planning.stages import state_at
+    a = Segment.make(0.0, 0.3, np.zeros(7), 0.0, 0.0, np.ones(7), 0.5, 0.0)
+    b = Segment.make(0.0, 0.3, np.zeros(7), 0.0, 0.0, -np.ones(7), 0.0, 0.0)
+    for t in (0.1, 0.1, 0.2, 0.4):          # inside, the same again, and past the end
+        for seg in (a, b, a):
+            got, want = state_at(seg, t), seg.at(t)
+            for x, y in zip(got, want):
+                np.testing.assert_array_equal(x, y)
+                assert not x.flags.writeable   # shared between callers: nobody may change it
+    assert state_at(a, 0.1)[0][0] > 0.0 > state_at(b, 0.1)[0][0]
