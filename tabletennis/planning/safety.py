@@ -33,10 +33,11 @@ def safety_stop(t: float, stage: Stage, plan: Plan, *, config, clearance, rest, 
     q_next = state_at(plan.segment, t_next)[0]
     lim = clearance.limits
     why = ""
-    if np.any(q_next < lim.q_lo - 1e-6) or np.any(q_next > lim.q_hi + 1e-6):
-        j = int(np.argmax(np.maximum(lim.q_lo - q_next, q_next - lim.q_hi)))
+    past = np.maximum(lim.q_lo - q_next, q_next - lim.q_hi)   # > 0: beyond a limit by that
+    if past.max() > 1e-6:
+        j = int(np.argmax(past))
         why = f"joint {j + 1} would pass its position limit ({q_next[j]:+.3f} rad)"
-    elif round(t / c.period) % max(1, round(c.safety_period / c.period)) == 0:
+    elif k % max(1, round(c.safety_period / c.period)) == 0:
         ahead = t + c.safety_lookahead
         q_ahead = plan.segment.at(min(ahead, plan.segment.t1) if stage is Stage.HITTING
                                   else ahead)[0]
