@@ -17,6 +17,14 @@ evaluated alone, times one evaluation per plant step), `share_launcher` (solving
 the learned player `share_momp` (its stage machine, with the planner and the mixture's checks it
 calls) and `share_dmp_source` (the DmpSource's updates).
 Goal (issue): 1000 serves with noisy perception in under 3 minutes with 2 workers (>= 333 a minute).
+
+The floor under those figures, what a serve costs before anything is planned:
+`world_only_real_time_factor` (the world alone: plant, motors and event engine, no player, the arm
+held at the waiting posture by a constant gravity torque, the ball parked) and
+`idle_loop_real_time_factor` (the whole closed loop of the player with no ball in play: the stage
+machine's 2 ms updates, the controller, the camera and the filter at 60 Hz, the episode's logs);
+`serve_floor_s` = `sim_s_per_serve` / the idle loop's factor, and `goal_s_per_serve` the one-worker
+time a serve may take for the goal (two workers, 333 a minute).
 """
 
 from __future__ import annotations
@@ -82,6 +90,33 @@ def _controller_us(session: Session) -> float:
     return 1e6 * (time.perf_counter() - t0) / n
 
 
+def _real_time_factors(session: Session, scenario: Scenario, seconds: float = 1.0
+                       ) -> tuple[float, float]:
+    """(world alone, idle closed loop): simulated seconds per wall second (module docstring)."""
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from tabletennis.world.world import World
+
+    def timed(world) -> float:
+        world.advance_to(world.time + 0.1)   # past the start's transients
+        t0 = time.perf_counter()
+        world.advance_to(world.time + seconds)
+        return seconds / (time.perf_counter() - t0)
+
+    q = np.asarray(session.player.waiting_posture, dtype=float)
+    world = World(scenario.world)
+    ctx = world.plant.CreateDefaultContext()
+    world.plant.SetPositions(ctx, world.handles.wam, q)
+    tau_g = -world.plant.CalcGravityGeneralizedForces(ctx)
+    arm = world.plant.GetVelocitiesFromArray(world.handles.wam, tau_g)
+    hold = world.builder.AddSystem(ConstantVectorSource(arm))
+    world.builder.Connect(hold.get_output_port(), world.arm_actuation_input)
+    world.finalize(q)
+    alone = timed(world)
+    session.world.reset(q)
+    return alone, timed(session.world)
+
+
 def run(*, serves: int = 40, scenario: Scenario | None = None, player: str = "biomimetic",
         verbose: bool = True) -> dict:
     scenario = scenario or Scenario()
@@ -103,6 +138,7 @@ def run(*, serves: int = 40, scenario: Scenario | None = None, player: str = "bi
     controller = _controller_us(session) * 1e-6 * steps / prof_wall
     shares["world"] = max(0.0, shares["world"] - controller)
     shares["controller"] = controller
+    world_rtf, idle_rtf = _real_time_factors(session, scenario)
     with tempfile.TemporaryDirectory() as tmp:
         n2 = serves
         t0 = time.perf_counter()
@@ -113,6 +149,10 @@ def run(*, serves: int = 40, scenario: Scenario | None = None, player: str = "bi
            "loop_real_time_factor": sim / wall,
            "sim_s_per_serve": sim / serves,
            **{f"share_{k}": round(v, 3) for k, v in shares.items()},
+           "world_only_real_time_factor": world_rtf,
+           "idle_loop_real_time_factor": idle_rtf,
+           "serve_floor_s": sim / serves / idle_rtf,
+           "goal_s_per_serve": 2 * 60.0 / 333.0,
            "serves": serves, "hit_rate": float(np.mean([r["result"] == "hit" for r in rows])),
            "goal_serves_per_minute": 333.0}
     if verbose:
@@ -120,6 +160,9 @@ def run(*, serves: int = 40, scenario: Scenario | None = None, player: str = "bi
               f"({out['sim_s_per_serve']:.2f} s simulated, {out['loop_real_time_factor']:.1f}x "
               f"real time); two workers: {out['serves_per_minute_2_workers']:.0f} serves a minute "
               f"(goal 333)")
+        print(f"floor: the world alone {world_rtf:.1f}x real time, the idle loop {idle_rtf:.1f}x: "
+              f"{out['serve_floor_s']:.2f} s a serve before any planning, against the goal's "
+              f"{out['goal_s_per_serve']:.2f} s")
         print("shares of one worker's time: " + ", ".join(
             f"{k} {100 * v:.0f} %" for k, v in sorted(shares.items(), key=lambda kv: -kv[1])))
     return out
