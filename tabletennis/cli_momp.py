@@ -12,7 +12,8 @@ within the arm's limits as demonstrations (FILE: primitives/demonstrations.py's 
 hitting primitive per demonstration into a movement library (LIB, default `<stem>_library.npz`).
 `learn` trains the momp player online (evaluation/learning.py; resumable in DIR). The momp flags:
 --library (a movement library or a demonstrations file), --momp-state (a learned state to start
-from), --meta analytic|crkr, --hitting-point plane|path, --start demonstrated|relative.
+from), --meta analytic|crkr, --hitting-point plane|path, --start demonstrated|relative,
+--duration mixture|feasible.
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ import dataclasses
 import json
 from pathlib import Path
 
-from tabletennis.primitives.momp_config import HittingPoint, MetaParameters, StartPosture
+from tabletennis.primitives.momp_config import (HittingPoint, MetaParameters, StartPosture,
+                                                StrokeDuration)
 
 
 def momp_flags(p, existing_file) -> None:
@@ -35,6 +37,10 @@ def momp_flags(p, existing_file) -> None:
                    help="where the analytic meta-parameters meet the ball (path: adaptive)")
     p.add_argument("--start", choices=[m.value for m in StartPosture], default=None,
                    help="where the mixture's stroke starts")
+    p.add_argument("--duration", choices=[m.value for m in StrokeDuration], default=None,
+                   help="how long the mixture's stroke takes: mixture (the demonstrations' "
+                        "durations mixed, the thesis) or feasible (shortened until it keeps the "
+                        "arm's limits)")
 
 
 def apply_momp_flags(args, scenario, parser):
@@ -47,7 +53,8 @@ def apply_momp_flags(args, scenario, parser):
         changes["state"] = str(Path(args.momp_state).resolve())
     for flag, field, kind in (("meta", "meta_parameters", MetaParameters),
                               ("hitting_point", "hitting_point", HittingPoint),
-                              ("start", "start", StartPosture)):
+                              ("start", "start", StartPosture),
+                              ("duration", "duration", StrokeDuration)):
         if getattr(args, flag, None) is not None:
             changes[field] = kind(getattr(args, flag))
     if changes:

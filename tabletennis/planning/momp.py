@@ -14,8 +14,9 @@ and returning motions, and its safety stop (`guard`) are StageMachine's. Per bal
      start y_0 and duration T follow (primitives/momp.py). The preparation is the quickest feasible
      quintic to y_0 at rest (clear of the table, at least `MompConfig.min_preparation`); the stroke
      gets the time left, the mixture's T or less (the primitives' temporal scaling, not below the
-     thesis's shortest hitting stage); the stroke, the mixture's exact motion from y_0 to delta,
-     must stay inside the limits (positions, speeds, the torques that run it) and keep its margins
+     thesis's shortest hitting stage; with StrokeDuration.FEASIBLE the longest of a few shorter
+     durations whose stroke is allowed, `stroke_durations`); the stroke, the mixture's exact
+     motion from y_0 to delta, must stay inside the limits (positions, speeds, the torques that run it) and keep its margins
      from the table, the net and (the blade) the links. Otherwise the ball is refused, with why.
   3. PREPARATION, then HITTING: `dmp_start` rises at the update t_go, and the source's phase is 1
      from that same update on (Drake runs the stage machine's unrestricted update before the
@@ -59,7 +60,7 @@ from tabletennis.planning.planner import PlannedHit, Refusal
 from tabletennis.planning.stage_machine import Plan, Stage, StageMachine
 from tabletennis.primitives.integration import change_goal, initial_state, rollout
 from tabletennis.primitives.momp import MovementLibrary, SampledMotion
-from tabletennis.primitives.momp_config import MompConfig, StartPosture
+from tabletennis.primitives.momp_config import MompConfig, StartPosture, StrokeDuration
 from tabletennis.quintic import Segment
 
 _EPS = 1e-9
@@ -91,6 +92,21 @@ class Inputs:
     prediction: tuple | None
     path: object
     weights: np.ndarray | None
+
+
+def stroke_durations(T: float, shortest: float, momp: MompConfig) -> tuple[float, ...]:
+    """The stroke's durations to try, longest first: T (the mixture's, or the time left) alone
+    (StrokeDuration.MIXTURE), or T, r T, r^2 T, ... above `shortest`, then `shortest` (FEASIBLE,
+    r = duration_ratio). The mixture's moving target (Eq. 3.8's quintic) from rest to a goal
+    g_f at a velocity g-dot_f over T swings back by 0.2 g-dot_f T - 0.79 (g_f - y_0) below y_0 (at
+    2/3 of T), and the stroke with it: a wrist joint meeting the ball at 8 rad/s over a demonstrated
+    1.1 s passes its limit; a shorter stroke swings back less and runs faster."""
+    if momp.duration is StrokeDuration.MIXTURE or T <= shortest + _EPS:
+        return (T,)
+    out = [T]
+    while out[-1] * momp.duration_ratio > shortest + _EPS:
+        out.append(out[-1] * momp.duration_ratio)
+    return (*out, shortest)
 
 
 class MompStageMachine(StageMachine):
@@ -235,13 +251,17 @@ class MompStageMachine(StageMachine):
         if why:
             return prep, y0, 0.0, math.inf, f"the preparation: {why}"
         T = min(lib.duration(weights), hit.t_hit - prep.t1)
-        t_go = hit.t_hit - T
         if T < c.hitting_duration_min - _EPS:
-            return prep, y0, T, t_go, (
+            return prep, y0, T, hit.t_hit - T, (
                 f"too late for the mixture's stroke: the preparation needs {prep.t1 - t:.3f} s "
                 f"within the limits, {hit.t_hit - t:.3f} s are left to the hit")
-        _, why = self._stroke(weights, y0, hit, hit.t_hit - T, T - h)
-        return prep, y0, T, t_go, why
+        first = ""
+        for T in stroke_durations(T, c.hitting_duration_min, self.momp):
+            _, why = self._stroke(weights, y0, hit, hit.t_hit - T, T - h)
+            if not why:
+                return prep, y0, T, hit.t_hit - T, ""
+            first = first or why
+        return prep, y0, T, hit.t_hit - T, first
 
     def _stroke(self, weights, y0, hit: PlannedHit, t_s: float, duration: float, anchor=None):
         """The stroke's motion as the controller will get it and '' or why it is not allowed.

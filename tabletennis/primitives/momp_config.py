@@ -11,6 +11,7 @@ are found, the gating network's and CrKR's constants, and the timing its strokes
       hitting_point     HittingPoint      ANALYTIC's hitting point: on the virtual plane, or chosen
                                           along the predicted path (planning/momp_meta.py)
       start             StartPosture      where the mixture's stroke starts (primitives/momp.py)
+      duration          StrokeDuration    how long the mixture's stroke takes (planning/momp.py)
       gating            GatingConfig      gating.py
       crkr              CrkrConfig        crkr.py
       ...               the timing below
@@ -21,7 +22,7 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass, field
 
-from tabletennis.config import require_positive
+from tabletennis.config import require_in_range, require_positive
 from tabletennis.errors import ConfigError
 from tabletennis.primitives.crkr import CrkrConfig
 from tabletennis.primitives.gating import GatingConfig
@@ -39,6 +40,14 @@ class StartPosture(enum.Enum):
 
     DEMONSTRATED = "demonstrated"   # the demonstrations' start postures mixed
     RELATIVE = "relative"           # the hitting posture minus the demonstrations' amplitudes mixed
+
+
+class StrokeDuration(enum.Enum):
+    """How long the mixture's stroke takes (planning/momp.py)."""
+
+    MIXTURE = "mixture"     # sum_i c_i T_i, the demonstrations' durations mixed (or the time left)
+    FEASIBLE = "feasible"   # the longest of MIXTURE's, shortened by duration_ratio steps down to the
+                            # shortest hitting stage, whose stroke keeps the arm's limits
 
 
 class MetaParameters(enum.Enum):
@@ -65,6 +74,8 @@ class MompConfig:
         is tried again on the first prediction `AdaptiveConfig.retry_period` later, as the adaptive
         player does (an early prediction is the least certain; a ball whose mixture was refused is
         not: the gating learns from it). False: let go at the first refusal (the earlier rule).
+    duration_ratio: with StrokeDuration.FEASIBLE, each shorter duration tried is this share of the
+        one before (the last tried is the stage machine's shortest hitting stage).
     crkr_output_scale: the exploration's standard deviations where CrKR knows nothing (Sigma = 1):
         hitting joint positions [rad], joint velocities [rad/s], the hitting time's offset [s]; the
         draw's spread shrinks near cheap trials (crkr.py).
@@ -75,6 +86,8 @@ class MompConfig:
     meta_parameters: MetaParameters = MetaParameters.ANALYTIC
     hitting_point: HittingPoint = HittingPoint.PATH
     start: StartPosture = StartPosture.DEMONSTRATED
+    duration: StrokeDuration = StrokeDuration.FEASIBLE
+    duration_ratio: float = 0.8
     gating: GatingConfig = field(default_factory=GatingConfig)
     crkr: CrkrConfig = field(default_factory=CrkrConfig)
     crkr_output_scale: tuple[float, float, float] = (0.05, 0.3, 0.005)
@@ -89,10 +102,11 @@ class MompConfig:
                          min_preparation=self.min_preparation, follow_through=self.follow_through,
                          replan_interval=self.replan_interval)
         for name, kind in (("meta_parameters", MetaParameters), ("hitting_point", HittingPoint),
-                           ("start", StartPosture)):
+                           ("start", StartPosture), ("duration", StrokeDuration)):
             if not isinstance(getattr(self, name), kind):
                 raise ConfigError(f"MompConfig.{name} must be one of {[m.value for m in kind]}, "
                                   f"got {getattr(self, name)!r}")
+        require_in_range("MompConfig", "duration_ratio", self.duration_ratio, 0.3, 0.95)
         require_positive("MompConfig.crkr_output_scale",
                          **dict(zip(("q", "qd", "t"), self.crkr_output_scale)))
         for name in ("library", "state"):

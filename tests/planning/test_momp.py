@@ -170,3 +170,57 @@ def test_a_ball_with_no_hitting_point_along_the_path_is_tried_again_later(setup,
     let_go = sm._refuse_ball(1.0, plan, inputs, "the mixture's stroke: ...", to_rest=True)
     assert not sm._fresh(10.0, let_go, inputs)
     assert sm._fresh(10.0, let_go, Inputs(None, SimpleNamespace(track_id=4), None))
+
+
+def test_a_stroke_swinging_past_a_joint_limit_is_shortened_until_it_keeps_it(setup):
+    # The mixture's moving target (Eq. 3.8's quintic) from rest to a goal velocity g-dot_f swings
+    # back by about 0.2 g-dot_f T before it meets the goal: J6 waiting at -1.25 rad (0.25 rad from
+    # its limit) and meeting the ball at 4 rad/s after the mixture's 0.59 s passes its limit
+    # (the chapter-2 world's commonest refusal of the learned player). FEASIBLE takes the longest of
+    # the shorter durations whose stroke keeps every limit; MIXTURE (the thesis's) refuses.
+    from tabletennis.planning.momp import stroke_durations
+    from tabletennis.primitives.momp_config import StrokeDuration
+
+    scenario, library, planner, crossing = setup
+    t_hit = 0.1 + crossing.t_hit - crossing.t_from
+    hit = planner.plan(t_hit, crossing.p_WHit, crossing.v_WHit, 1)
+    c = library.weights(np.ones(library.size))
+    y0 = library.start(c, hit.q_hit)
+    q_hit, qd_hit = hit.q_hit.copy(), hit.qd_hit.copy()
+    q_hit[5], qd_hit[5] = y0[5], 4.0
+    hit = dataclasses.replace(hit, q_hit=q_hit, qd_hit=qd_hit)
+    rest = np.zeros(7)
+    plans = {}
+    for rule in StrokeDuration:
+        momp = dataclasses.replace(scenario.momp, duration=rule)
+        sm = MompStageMachine(planner, library, scenario.planner.stages, momp)
+        plans[rule] = sm._plan_stroke(0.1, READY, rest, rest, hit, c)
+    T_mix = library.duration(c)
+    assert plans[StrokeDuration.MIXTURE][2] == pytest.approx(T_mix)
+    assert "joint 6 passes its position limit" in plans[StrokeDuration.MIXTURE][4]
+    _, _, T, t_go, why = plans[StrokeDuration.FEASIBLE]
+    assert why == "" and T < T_mix and t_go == pytest.approx(t_hit - T)
+    tried = stroke_durations(T_mix, scenario.planner.stages.hitting_duration_min, sm.momp)
+    k = tried.index(T)
+    dips = []
+    for Tk in tried[:k + 1]:
+        motion, why_k = sm._stroke(c, y0, hit, t_hit - Tk, Tk - H)
+        dips.append(y0[5] - motion.run.position[:, 5].min())
+        assert (why_k == "") == (Tk == T)   # every longer one fails, the one taken keeps the limits
+    assert np.all(np.diff(dips) < 0)        # a shorter stroke swings back less
+    assert y0[5] - dips[-1] >= sm.limits.q_lo[5]
+    assert dips[0] == pytest.approx(0.2 * 4.0 * T_mix, rel=0.3)
+
+
+def test_stroke_durations_descend_by_the_ratio_to_the_shortest_hitting_stage():
+    from tabletennis.errors import ConfigError
+    from tabletennis.planning.momp import stroke_durations
+    from tabletennis.primitives.momp_config import MompConfig, StrokeDuration
+
+    assert stroke_durations(1.0, 0.25, MompConfig(duration=StrokeDuration.MIXTURE)) == (1.0,)
+    d = stroke_durations(1.0, 0.25, MompConfig(duration_ratio=0.8))
+    np.testing.assert_allclose(d, [1.0, 0.8, 0.64, 0.512, 0.4096, 0.32768, 0.262144, 0.25])
+    assert stroke_durations(0.25, 0.25, MompConfig()) == (0.25,)
+    for bad in (1.0, 0.1, float("nan")):
+        with pytest.raises(ConfigError, match="duration_ratio"):
+            MompConfig(duration_ratio=bad)
