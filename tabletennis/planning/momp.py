@@ -255,12 +255,14 @@ class MompStageMachine(StageMachine):
             return prep, y0, T, hit.t_hit - T, (
                 f"too late for the mixture's stroke: the preparation needs {prep.t1 - t:.3f} s "
                 f"within the limits, {hit.t_hit - t:.3f} s are left to the hit")
-        first = ""
-        for T in stroke_durations(T, c.hitting_duration_min, self.momp):
+        first, tried = "", stroke_durations(T, c.hitting_duration_min, self.momp)
+        for T in tried:
             _, why = self._stroke(weights, y0, hit, hit.t_hit - T, T - h)
             if not why:
                 return prep, y0, T, hit.t_hit - T, ""
             first = first or why
+        if len(tried) > 1:
+            first += f"; so do {len(tried) - 1} shorter strokes, down to {tried[-1]:.3f} s"
         return prep, y0, T, hit.t_hit - T, first
 
     def _stroke(self, weights, y0, hit: PlannedHit, t_s: float, duration: float, anchor=None):

@@ -210,6 +210,11 @@ def test_a_stroke_swinging_past_a_joint_limit_is_shortened_until_it_keeps_it(set
     assert np.all(np.diff(dips) < 0)        # a shorter stroke swings back less
     assert y0[5] - dips[-1] >= sm.limits.q_lo[5]
     assert dips[0] == pytest.approx(0.2 * 4.0 * T_mix, rel=0.3)
+    # At 6 rad/s even the shortest hitting stage swings past the limit: refused, saying so.
+    qd_hit[5] = 6.0
+    *_, why = sm._plan_stroke(0.1, READY, rest, rest, dataclasses.replace(hit, qd_hit=qd_hit), c)
+    assert why.startswith("the mixture's stroke: joint 6 passes its position limit")
+    assert why.endswith(f"so do {len(tried) - 1} shorter strokes, down to 0.250 s")
 
 
 def test_stroke_durations_descend_by_the_ratio_to_the_shortest_hitting_stage():
