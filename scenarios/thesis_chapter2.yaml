@@ -301,6 +301,8 @@ momp:
   meta_parameters: analytic
   hitting_point: path
   start: demonstrated
+  duration: feasible
+  duration_ratio: 0.8
   gating:
     width: 0.5
     prior_log_reward: -0.3

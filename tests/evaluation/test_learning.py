@@ -121,6 +121,7 @@ def test_the_commands_record_learn_and_evaluate(libraries, tmp_path, capsys):
     (["evaluate", "--out", "x", "--player", "momp"], "--library"),
     (["evaluate", "--out", "x", "--player", "momp", "--library", "nope.npz"], "--library"),
     (["evaluate", "--out", "x", "--meta", "guess"], "--meta"),
+    (["evaluate", "--out", "x", "--duration", "longest"], "--duration"),
     (["learn", "--out", "x", "--library", "nope.npz", "--trials", "2"], "--library"),
     (["learn", "--out", "x", "--trials", "0"], "--trials"),
     (["learn", "--trials", "3"], "--out"),
@@ -132,3 +133,18 @@ def test_bad_arguments_of_the_learned_player_exit_2_naming_them(argv, named, cap
         main(argv)
     assert e.value.code == 2
     assert named in capsys.readouterr().err
+
+
+def test_the_momp_flags_reach_the_scenario():
+    import argparse
+
+    from tabletennis.cli_momp import apply_momp_flags, momp_flags
+    from tabletennis.primitives.momp_config import StartPosture, StrokeDuration
+    from tabletennis.scenario import Scenario
+
+    p = argparse.ArgumentParser()
+    momp_flags(p, str)
+    args = p.parse_args(["--duration", "mixture", "--start", "relative"])
+    s = apply_momp_flags(args, Scenario(), p)
+    assert s.momp.duration is StrokeDuration.MIXTURE and s.momp.start is StartPosture.RELATIVE
+    assert Scenario().momp.duration is StrokeDuration.FEASIBLE   # the default: limits kept
