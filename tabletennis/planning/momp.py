@@ -16,8 +16,9 @@ and returning motions, and its safety stop (`guard`) are StageMachine's. Per bal
      gets the time left, the mixture's T or less (the primitives' temporal scaling, not below the
      thesis's shortest hitting stage; with StrokeDuration.FEASIBLE the longest of a few shorter
      durations whose stroke is allowed, `stroke_durations`); the stroke, the mixture's exact
-     motion from y_0 to delta, must stay inside the limits (positions, speeds, the torques that run it) and keep its margins
-     from the table, the net and (the blade) the links. Otherwise the ball is refused, with why.
+     motion from y_0 to delta, must stay inside the limits (positions, speeds, the torques that
+     run it) and keep its margins from the table, the net and (the blade) the links. Otherwise
+     the ball is refused, with why.
   3. PREPARATION, then HITTING: `dmp_start` rises at the update t_go, and the source's phase is 1
      from that same update on (Drake runs the stage machine's unrestricted update before the
      source's discrete one); the controller reads the source's output one step late (the plant's

@@ -15,7 +15,8 @@ c_i = 0 add nothing).
 
 Where the mixture starts, and how long it takes, come from the primitives too:
 
-  * duration T = sum_i c_i T_i, the demonstrations' hitting durations mixed;
+  * duration T = sum_i c_i T_i, the demonstrations' hitting durations mixed (the learned player
+    shortens it when its stroke would leave the arm's limits: planning/momp.py, StrokeDuration);
   * start: the demonstrations' start postures mixed, y_0 = sum_i c_i y_0i (a teacher's strokes, and
     the analytical players' from their waiting posture, start where the arm waits); or relative to
     the hit, y_0 = g_f - sum_i c_i a_i, a_i = g_i - y_0i the demonstration's amplitude, where each

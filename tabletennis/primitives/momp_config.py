@@ -45,9 +45,10 @@ class StartPosture(enum.Enum):
 class StrokeDuration(enum.Enum):
     """How long the mixture's stroke takes (planning/momp.py)."""
 
-    MIXTURE = "mixture"     # sum_i c_i T_i, the demonstrations' durations mixed (or the time left)
-    FEASIBLE = "feasible"   # the longest of MIXTURE's, shortened by duration_ratio steps down to the
-                            # shortest hitting stage, whose stroke keeps the arm's limits
+    MIXTURE = "mixture"     # sum_i c_i T_i, the demonstrations' durations mixed (or the time
+                            # left): the thesis's
+    FEASIBLE = "feasible"   # the longest of MIXTURE's and shorter ones (duration_ratio steps
+                            # down to the shortest hitting stage) whose stroke keeps the limits
 
 
 class MetaParameters(enum.Enum):
