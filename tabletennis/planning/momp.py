@@ -99,9 +99,10 @@ def stroke_durations(T: float, shortest: float, momp: MompConfig) -> tuple[float
     """The stroke's durations to try, longest first: T (the mixture's, or the time left) alone
     (StrokeDuration.MIXTURE), or T, r T, r^2 T, ... above `shortest`, then `shortest` (FEASIBLE,
     r = duration_ratio). The mixture's moving target (Eq. 3.8's quintic) from rest to a goal
-    g_f at a velocity g-dot_f over T swings back by 0.2 g-dot_f T - 0.79 (g_f - y_0) below y_0 (at
-    2/3 of T), and the stroke with it: a wrist joint meeting the ball at 8 rad/s over a demonstrated
-    1.1 s passes its limit; a shorter stroke swings back less and runs faster."""
+    g_f at a velocity g-dot_f over T swings back by about 0.2 g-dot_f T - 0.79 (g_f - y_0) below
+    y_0 (near 2/3 of T; exact for a small span), and the stroke with it: a wrist joint meeting
+    the ball at 8 rad/s over a demonstrated 1.1 s passes its limit; a shorter stroke swings back
+    less and runs faster."""
     if momp.duration is StrokeDuration.MIXTURE or T <= shortest + _EPS:
         return (T,)
     out = [T]
