@@ -17,8 +17,9 @@ and returning motions, and its safety stop (`guard`) are StageMachine's. Per bal
      thesis's shortest hitting stage; with StrokeDuration.FEASIBLE the longest of a few shorter
      durations whose stroke is allowed, `stroke_durations`); the stroke, the mixture's exact
      motion from y_0 to delta, must stay inside the limits (positions, speeds, the torques that
-     run it) and keep its margins from the table, the net and (the blade) the links. Otherwise
-     the ball is refused, with why.
+     run it) and keep its margins from the table, the net and (the blade) the links, and from its
+     end the follow-through must reach rest within them too. Otherwise the ball is refused, with
+     why.
   3. PREPARATION, then HITTING: `dmp_start` rises at the update t_go, and the source's phase is 1
      from that same update on (Drake runs the stage machine's unrestricted update before the
      source's discrete one); the controller reads the source's output one step late (the plant's
@@ -58,6 +59,7 @@ from tabletennis.errors import ConfigError
 from tabletennis.planning.config import AdaptiveConfig, StageMachineConfig
 from tabletennis.planning.momp_meta import MetaParameterChooser, TrialRecord
 from tabletennis.planning.planner import PlannedHit, Refusal
+from tabletennis.planning.rest import follow_through
 from tabletennis.planning.stage_machine import Plan, Stage, StageMachine
 from tabletennis.primitives.integration import change_goal, initial_state, rollout
 from tabletennis.primitives.momp import MovementLibrary, SampledMotion
@@ -223,7 +225,7 @@ class MompStageMachine(StageMachine):
         if stage is Stage.HITTING:
             if t >= plan.hit.t_hit - _EPS:
                 q1, qd1, _ = plan.segment.at(t)
-                return Stage.FINISHING, replace(plan, segment=self._finish(t, q1, qd1),
+                return Stage.FINISHING, replace(plan, segment=self._follow_through(t, q1, qd1)[0],
                                                 t_stage_start=t, go=False, reset=True,
                                                 anchor=None)
             return stage, self._replan(t, plan, inputs)
@@ -287,7 +289,11 @@ class MompStageMachine(StageMachine):
         motion = SampledMotion(t_a + h, run, anchor=(t_a, state, model))
         why = self.feasibility.check(motion)
         why = why or self.clearance.segment_violation(motion)
-        return motion, (f"the mixture's stroke: {why}" if why else "")
+        if why:
+            return motion, f"the mixture's stroke: {why}"
+        t_f = math.ceil((hit.t_hit - _EPS) / h) * h   # the update that starts FINISHING
+        why = self._follow_through(t_f, *motion.at(t_f)[:2])[1]
+        return motion, (f"the follow-through: {why}" if why else "")
 
     def _start_preparation(self, t, plan: MompPlan, inputs: Inputs):
         q, qd, qdd = plan.segment.at(t)
@@ -363,17 +369,15 @@ class MompStageMachine(StageMachine):
         t_hit, p, v = inputs.prediction
         return (t_hit, *p, *v)
 
-    def _finish(self, t0: float, q1, qd1) -> Segment:
-        """On along the hitting velocity for follow_through s (less if that leaves the limits or
-        comes near the table), then at rest, time-scaled to be feasible; failing all, a stop with
-        the blade lifted."""
-        ft = self.momp.follow_through
-        for f in (ft, 0.5 * ft, 0.0):
-            finish = np.clip(q1 + f * qd1, self.limits.q_lo, self.limits.q_hi)
-            seg, why = self._fit_rest(t0, q1, qd1, 0.0, finish, 2.0 * max(f, 0.5 * ft))
-            if not why and not self.clearance.segment_violation(seg):
-                return seg
-        return self._rest_motion(t0, q1, qd1, 0.0, self.clearance.lift(q1), ft)
+    def _follow_through(self, t0: float, q1, qd1) -> tuple[Segment, str]:
+        """After the hit: planning/rest.follow_through with MompConfig.follow_through. Every stroke
+        is checked to have one from its own end state (`_stroke`), not only from the planner's
+        hitting state: a re-planned goal or the mixture's end can differ from the state the
+        hitting-point search checked (serves 462 and 531 of the chapter-2 run, whose
+        follow-throughs had no feasible way to rest and pressed the forearm into the table)."""
+        return follow_through(t0, q1, qd1, self.momp.follow_through,
+                              feasibility=self.feasibility, clearance=self.clearance,
+                              period=self.config.period)
 
     def _refuse_ball(self, t, plan: MompPlan, inputs: Inputs, reason: str,
                      to_rest: bool = False, retry: bool = False) -> MompPlan:

@@ -217,6 +217,35 @@ def test_a_stroke_swinging_past_a_joint_limit_is_shortened_until_it_keeps_it(set
     assert why.endswith(f"so do {len(tried) - 1} shorter strokes, down to 0.250 s")
 
 
+def test_a_stroke_that_cannot_stop_after_the_hit_is_refused(setup):
+    # J5 meeting the ball 0.04 rad from its limit and moving at 2 rad/s towards it: the stroke
+    # keeps every limit up to the hit, but no follow-through stops it in time (about 50 rad/s^2).
+    # Serve 462 of the chapter-2 run went ahead with such a stroke; its follow-through fell back
+    # to an unchecked stop that pressed the forearm 8 mm into the table. 0.2 rad away it stops.
+    scenario, library, planner, crossing = setup
+    t_hit = 0.1 + crossing.t_hit - crossing.t_from
+    hit = planner.plan(t_hit, crossing.p_WHit, crossing.v_WHit, 1)
+    c = library.weights(np.ones(library.size))
+    sm = MompStageMachine(planner, library, scenario.planner.stages, scenario.momp)
+    lo, rest, T = sm.limits.q_lo, np.zeros(7), library.duration(c)
+    reasons = {}
+    for gap in (0.04, 0.2):
+        q_hit, qd_hit = hit.q_hit.copy(), hit.qd_hit.copy()
+        q_hit[4], qd_hit[4] = lo[4] + gap, -2.0
+        near = dataclasses.replace(hit, q_hit=q_hit, qd_hit=qd_hit)
+        motion, why = sm._stroke(c, library.start(c, q_hit), near, t_hit - T, T - H)
+        assert motion.run.position[:, 4].min() >= lo[4] - 1e-9   # the stroke itself keeps it
+        reasons[gap] = (why, sm._plan_stroke(0.1, READY, rest, rest, near, c)[4])
+        if not why:
+            t_f = np.ceil((t_hit - 1e-9) / H) * H
+            finish = sm._follow_through(t_f, *motion.at(t_f)[:2])[0]
+            q = np.array([finish.at(t)[0] for t in np.linspace(finish.t0, finish.t1, 200)])
+            assert q[:, 4].min() >= lo[4] - 1e-9 and np.allclose(finish.end()[1], 0.0)
+    for why in reasons[0.04]:
+        assert why.startswith("the follow-through: joint 5 passes its position limit")
+    assert reasons[0.2] == ("", "")
+
+
 def test_stroke_durations_descend_by_the_ratio_to_the_shortest_hitting_stage():
     from tabletennis.errors import ConfigError
     from tabletennis.planning.momp import stroke_durations
