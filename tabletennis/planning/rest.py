@@ -31,13 +31,19 @@ def rest_motion(t0: float, q, qd, qdd, goal, nominal: float, *, feasibility: Fea
                 clearance: TableClearance, period: float, fallback=None):
     """The first option of the module docstring that fits, from (q, qd, qdd) at t0 to `goal` at
     rest, no quicker than `nominal` [s] (a stop: than `period`); if none, `fallback` when given."""
+    seg, ok = _first_option(t0, q, qd, qdd, goal, nominal, feasibility, clearance, period)
+    return seg if ok or fallback is None else fallback
+
+
+def _first_option(t0, q, qd, qdd, goal, nominal, feasibility, clearance, period):
+    """(the first option that fits, True), or (the direct quintic, False) if none does."""
     first = None
     for a0 in (qdd, 0.0):
         seg, ok = _ladder(t0, q, qd, a0, goal, nominal, feasibility, clearance, period)
         if ok:
-            return seg
+            return seg, True
         first = first or seg
-    return first if fallback is None else fallback
+    return first, False
 
 
 def fit_rest(feasibility: Feasibility, t0: float, q, qd, qdd, goal, nominal: float, shape=None):
@@ -82,7 +88,9 @@ def follow_through(t0: float, q1, qd1, duration: float, *, feasibility: Feasibil
                    clearance: TableClearance, period: float):
     """(segment, '' or why it is not feasible): after a hit at (q1, qd1), on along the hitting
     velocity for `duration` [s] (less if that does not fit inside the limits or clear of the table)
-    and to rest, time-scaled to be feasible; failing all, a stop with the blade lifted. It starts
+    and to rest, time-scaled to be feasible; failing all, a stop with the blade lifted
+    (`rest_motion`'s options); why is '' if one of these fits (the stop is checked like the rest),
+    else the last way's reason, and the segment the unchecked direct stop. It starts
     from the hit's position and velocity with no acceleration: the stroke's final acceleration
     (Eq. 5.9's, chosen for the stroke's own peak) carried into a slower stop would swing the arm far
     past the hit."""
@@ -94,5 +102,6 @@ def follow_through(t0: float, q1, qd1, duration: float, *, feasibility: Feasibil
         why = why or clearance.segment_violation(seg)
         if not why:
             return seg, ""
-    return rest_motion(t0, q1, qd1, 0.0, clearance.lift(q1), duration, feasibility=feasibility,
-                       clearance=clearance, period=period), why
+    seg, ok = _first_option(t0, q1, qd1, 0.0, clearance.lift(q1), duration, feasibility, clearance,
+                            period)
+    return seg, ("" if ok else why)

@@ -246,6 +246,32 @@ def test_a_stroke_that_cannot_stop_after_the_hit_is_refused(setup):
     assert reasons[0.2] == ("", "")
 
 
+def test_a_follow_through_that_can_only_brake_is_one(setup):
+    # J5 0.08 rad from its limit at 2 rad/s towards it: no follow-through along the hitting
+    # velocity fits, but braking where the arm is does (rest.py's stop, 50 ms). That stop is
+    # checked like the rest, so the hit can stop ('' ); 0.04 rad from the limit nothing fits.
+    from tabletennis.planning.rest import follow_through
+
+    scenario, library, planner, crossing = setup
+    t_hit = 0.1 + crossing.t_hit - crossing.t_from
+    hit = planner.plan(t_hit, crossing.p_WHit, crossing.v_WHit, 1)
+    sm = MompStageMachine(planner, library, scenario.planner.stages, scenario.momp)
+    lo = sm.limits.q_lo
+    for gap, stops in ((0.08, True), (0.04, False)):
+        q1, qd1 = hit.q_hit.copy(), hit.qd_hit.copy()
+        q1[4], qd1[4] = lo[4] + gap, -2.0
+        seg, why = follow_through(1.0, q1, qd1, 0.12, feasibility=sm.feasibility,
+                                  clearance=sm.clearance, period=H)
+        assert (why == "") == stops, why
+        q = np.array([seg.at(t)[0] for t in np.linspace(seg.t0, seg.t1, 400)])
+        if stops:
+            assert seg.t1 - seg.t0 < 0.12   # the brake, not a way on along the velocity
+            assert q[:, 4].min() >= lo[4] - 1e-9 and np.allclose(seg.end()[1], 0.0)
+            assert sm.feasibility.check(seg) == "" and sm.clearance.segment_violation(seg) == ""
+        else:
+            assert why.startswith("joint 5 passes its position limit") and q[:, 4].min() < lo[4]
+
+
 def test_stroke_durations_descend_by_the_ratio_to_the_shortest_hitting_stage():
     from tabletennis.errors import ConfigError
     from tabletennis.planning.momp import stroke_durations
