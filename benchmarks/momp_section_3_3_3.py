@@ -33,6 +33,7 @@ import argparse
 import dataclasses
 import json
 import math
+import tempfile
 import time
 from pathlib import Path
 
@@ -113,12 +114,15 @@ def run(*, quick: bool = False, out: Path | None = None, library: Path | None = 
         demos_player: str = "biomimetic", trials: int | None = None, seed: int = 0,
         verbose: bool = True) -> dict:
     t0 = time.perf_counter()
-    out = Path(out or ROOT / "out" / ("momp_3_3_3_quick" if quick else "momp_3_3_3"))
+    # A quick run starts afresh (a temporary folder unless --out): resuming one left by another
+    # version of the code would report that version's figures.
+    out = Path(out or (tempfile.mkdtemp(prefix="momp_3_3_3_quick_") if quick
+                       else ROOT / "out" / "momp_3_3_3"))
     out.mkdir(parents=True, exist_ok=True)
     say = (lambda m: print(m, flush=True)) if verbose else (lambda m: None)
-    n_prim, n_single, single_balls, eval_balls, window = ((16, 2, 4, 8, 8) if quick
+    n_prim, n_single, single_balls, eval_balls, window = ((8, 2, 3, 4, 4) if quick
                                                          else (300, 10, 50, 200, 100))
-    trials = trials or (16 if quick else 1000)
+    trials = trials or (8 if quick else 1000)
     scenario = chapter3_scenario(seed)
     lib_path = library or build_library(scenario, out, primitives=n_prim, player=demos_player,
                                         progress=say)
