@@ -3,4 +3,6 @@
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 bash scripts/setup.sh
-exec .venv/bin/python -m pytest "$@"
+# Two worker processes (pytest-xdist), a test file to each at a time (--dist loadfile: a module's
+# fixtures are built once); later arguments win, e.g. `bash scripts/test.sh -n 0` for one process.
+exec .venv/bin/python -m pytest -n 2 --dist loadfile "$@"

@@ -2,7 +2,9 @@
 is one JSON object with the keys benchmarks/README.md documents.
 
 Each run is a fresh interpreter in a temporary working directory (nothing may depend on where it is
-started from). --quick runs are 1-16 s each on the shared 2-core machine (about 60 s for all ten).
+started from). Under the two-worker suite on the slower 2-core machine they took 4-65 s each
+(momp_section_3_3_3 107 s before its quick run was halved), about 5 minutes for all of them:
+the suite's longest file, which --dist loadfile gives to one worker.
 """
 
 from __future__ import annotations
