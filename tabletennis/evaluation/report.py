@@ -47,9 +47,12 @@ REASON_KINDS = (
 
 
 def reason_kind(reason: str | None) -> str:
-    """The group of a refusal reason (REASON_KINDS), 'other' if none matches."""
+    """The group of a refusal reason (REASON_KINDS), 'other' if none matches. A learned player's
+    reason that goes on with its shorter strokes ('; so do N shorter strokes, ...') is grouped by
+    its first, the stroke of the mixture's own duration."""
     if not reason:
         return "other"
+    reason = reason.split("; so do ", 1)[0]
     for kind, pattern in REASON_KINDS:
         if re.search(pattern, reason):
             return kind

@@ -265,8 +265,9 @@ class MompStageMachine(StageMachine):
             if not why:
                 return prep, y0, T, hit.t_hit - T, ""
             first = first or why
-        if len(tried) > 1:
-            first += f"; so do {len(tried) - 1} shorter strokes, down to {tried[-1]:.3f} s"
+        if len(tried) > 1:   # the shortest can fail for another reason (a torque, a speed)
+            first += (f"; so do {len(tried) - 1} shorter strokes, down to {tried[-1]:.3f} s "
+                      f"({why.removeprefix('the ')})")
         return prep, y0, T, hit.t_hit - T, first
 
     def _stroke(self, weights, y0, hit: PlannedHit, t_s: float, duration: float, anchor=None):

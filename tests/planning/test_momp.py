@@ -214,7 +214,9 @@ def test_a_stroke_swinging_past_a_joint_limit_is_shortened_until_it_keeps_it(set
     qd_hit[5] = 6.0
     *_, why = sm._plan_stroke(0.1, READY, rest, rest, dataclasses.replace(hit, qd_hit=qd_hit), c)
     assert why.startswith("the mixture's stroke: joint 6 passes its position limit")
-    assert why.endswith(f"so do {len(tried) - 1} shorter strokes, down to 0.250 s")
+    # ... and the shortest's own reason follows (here J6's range too, by less).
+    assert f"; so do {len(tried) - 1} shorter strokes, down to 0.250 s (mixture's stroke: " in why
+    assert why.endswith(")") and why.count("joint 6 passes its position limit") == 2
 
 
 def test_a_stroke_that_cannot_stop_after_the_hit_is_refused(setup):
