@@ -164,7 +164,7 @@ class Session:
             if outcome.result is not Result.HIT and world.ball_held and world.time > t_launch:
                 break   # not hit, and the ball lies on the floor (or it was never in play)
         outcome = classify(world.impacts, t_launch, world.config.scene,
-                           sm.refusals_output.Eval(smc), self._no_stroke())
+                           sm.refusals_output.Eval(smc), self._no_stroke(), self._strokes(t_launch))
         row = self._row(index, seeds.seed, serve, t_launch, outcome)
         if outcome.result is Result.HIT and row["p_WTarget"] is None:
             # The racket met the ball with no stroke planned for it (a refused ball bouncing off
@@ -210,6 +210,16 @@ class Session:
         why = (Counter(seen).most_common(1)[0][0].name.lower().replace("_", " ") if seen
                else "no track" if PredictionStatus.OK not in codes else "too late")
         return f"no prediction of a crossing of the hitting plane that starts a stroke ({why})"
+
+    def _strokes(self, t_launch: float) -> list[tuple[float, float]]:
+        """(start, end) [s] of each hitting stage after the launch, from the stage log."""
+        t, stage = self._log("stage")
+        if not stage.size:
+            return []
+        hitting = np.concatenate([[False], stage[0] == float(Stage.HITTING), [False]])
+        edges = np.flatnonzero(np.diff(hitting.astype(int)))
+        return [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in zip(edges[::2], edges[1::2])
+                if t[min(b, len(t) - 1)] >= t_launch - 1e-9]
 
     def _log(self, name):
         log = self._logs[name].FindLog(self.world.simulator.get_context())

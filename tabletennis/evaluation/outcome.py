@@ -10,7 +10,11 @@ A serve is
     as in a rally);
   * `refused` if it was not hit and the player said it let the ball go (a refusal recorded at or
     after the launch; the first such reason is kept), or never started a stroke for it (the caller
-    says why: `no_stroke`, e.g. the predictor never reported a crossing of the hitting plane);
+    says why: `no_stroke`, e.g. the predictor never reported a crossing of the hitting plane). Once
+    a stroke was tried (`strokes`: the hitting stages' spans), only a refusal during one counts (a
+    safety stop, a stroke given up): one before it was followed by a retry that started the stroke,
+    and those after it are about the ball's later flight (serve 880 of the learned player's
+    chapter-2 run: its stroke missed, then its search found no hit on the ball flying on);
   * `missed` otherwise (the stroke was tried and did not meet the ball).
 A return is *on court* when it landed on the opponent's court. Surfaces are the impact record's
 names: "table", "net", "floor", "racket".
@@ -75,14 +79,21 @@ def _table_side(impact: Impact, scene: SceneConfig) -> Touch:
 
 
 def classify(impacts: Sequence[Impact], t_launch: float, scene: SceneConfig,
-             refusals: Sequence[tuple[float, str]] = (), no_stroke: str | None = None
+             refusals: Sequence[tuple[float, str]] = (), no_stroke: str | None = None,
+             strokes: Sequence[tuple[float, float]] = (), tolerance: float = 2.5e-3
              ) -> Classified:
     """The outcome of the serve launched at t_launch (module docstring). no_stroke: why the player
-    started no stroke for this ball (None if it did)."""
+    started no stroke for this ball (None if it did); strokes: (start, end) [s] of each hitting
+    stage after the launch, as logged (a refusal within `tolerance`, about a log step, of one is
+    during it)."""
     after = [i for i in impacts if i.t >= t_launch - 1e-9]
     k = next((j for j, i in enumerate(after) if i.surface == "racket"), None)
     if k is None:
-        refused = [reason for t, reason in refusals if t >= t_launch - 1e-9]
+        refused = [(t, reason) for t, reason in refusals if t >= t_launch - 1e-9]
+        if strokes:
+            refused = [(t, reason) for t, reason in refused
+                       if any(a - tolerance <= t <= b + tolerance for a, b in strokes)]
+        refused = [reason for _, reason in refused]
         if refused:
             return Classified(Result.REFUSED, reason=refused[0])
         if no_stroke is not None:

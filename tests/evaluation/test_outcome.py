@@ -53,6 +53,24 @@ def test_a_hit_whose_ball_has_not_come_down_yet_is_not_settled():
     assert c.result is Result.HIT and c.landing is None and not c.settled
 
 
+def test_once_a_stroke_was_tried_only_a_refusal_during_it_makes_the_ball_refused():
+    # Serve 880 of the learned player's chapter-2 run: refused at first, retried, a stroke that
+    # missed, then no hit found on the ball flying on. It was counted refused with the late reason.
+    before = (0.55, "no feasible hit along the path (19 points)")
+    stop = (0.9, "safety stop at t = 0.900 s: the arm would come within 4 mm of the table")
+    after = (1.4, "no point of the predicted path lies in the reachable region after the bounce")
+    missed = classify([SERVE_BOUNCE], 0.5, SCENE, (before, after), strokes=[(0.7, 1.0)])
+    assert missed.result is Result.MISSED
+    assert classify([SERVE_BOUNCE], 0.5, SCENE, (before, after)).result is Result.REFUSED
+    # A safety stop ends the stroke at its own update (the log shows it up to a step later).
+    for end in (0.9, 0.898, 0.902):
+        c = classify([SERVE_BOUNCE], 0.5, SCENE, (before, stop, after), strokes=[(0.7, end)])
+        assert c.result is Result.REFUSED and c.reason == stop[1]
+    # A hit is a hit whatever was refused around it.
+    assert classify([SERVE_BOUNCE, HIT], 0.5, SCENE, (stop,), strokes=[(0.7, 0.9)]).result \
+        is Result.HIT
+
+
 def test_no_hit_is_refused_with_the_players_reason_or_missed():
     refusals = ((0.2, "an earlier ball"), (0.7, "t_hp 0.1 s < 0.25 s"))
     c = classify([SERVE_BOUNCE], 0.5, SCENE, refusals)
