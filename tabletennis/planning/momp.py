@@ -9,7 +9,8 @@ and returning motions, and its safety stop (`guard`) are StageMachine's. Per bal
   1. delta (the hitting joint state and time) and s~ (planning/momp_meta.py: the planner's hitting
      point on the plane or along the path, or a CrKR draw); s~ goes to the gating
      (`augmented_state`). Along the path, a ball with no hitting point is tried again
-     `AdaptiveConfig.retry_period` later (MompConfig.retry), as the adaptive player does.
+     `AdaptiveConfig.retry_period` later (MompConfig.retry), as the adaptive player does, and so is
+     one whose stroke is refused in 2. (MompConfig.retry_stroke).
   2. One update later the gating's responsibilities c are back (`mixture_weights`): the mixture's
      start y_0 and duration T follow (primitives/momp.py). The preparation is the quickest feasible
      quintic to y_0 at rest (clear of the table, at least `MompConfig.min_preparation`); the stroke
@@ -213,7 +214,8 @@ class MompStageMachine(StageMachine):
             chosen = self.chooser.first(t, plan.segment.at(t), inputs.prediction, inputs.path,
                                         plan.ball_index, crkr, seed)
             if isinstance(chosen, Refusal):
-                return stage, self._refuse_ball(t, plan, inputs, chosen.reason, retry=True)
+                return stage, self._refuse_ball(t, plan, inputs, chosen.reason,
+                                                retry=self.momp.retry)
             hit, trial = chosen
             return stage, replace(plan, pending=True, hit=hit, augmented=trial.augmented,
                                   trial=trial, replans=0, failed_replan=None, considered=None,
@@ -303,7 +305,8 @@ class MompStageMachine(StageMachine):
         prep, y0, T, t_go, why = self._plan_stroke(t, q, qd, qdd, plan.hit, weights)
         if why:
             plan = replace(plan, pending=False, trial=replace(trial, reason=why))
-            return Stage.AWAITING, self._refuse_ball(t, plan, inputs, why, to_rest=True)
+            return Stage.AWAITING, self._refuse_ball(t, plan, inputs, why, to_rest=True,
+                                                     retry=self.momp.retry_stroke)
         return Stage.PREPARATION, replace(plan, pending=False, segment=prep, t_stage_start=t,
                                           y0=y0, t_go=t_go, dmp_duration=T - self.h,
                                           trial=replace(trial, executed=True))
@@ -383,11 +386,12 @@ class MompStageMachine(StageMachine):
     def _refuse_ball(self, t, plan: MompPlan, inputs: Inputs, reason: str,
                      to_rest: bool = False, retry: bool = False) -> MompPlan:
         """The ball let go (its crossing time or its track is kept); not tried again unless
-        `retry` (no hitting point was found: MompConfig.retry, along the path only)."""
+        `retry` (MompConfig.retry for no hitting point, retry_stroke for a refused stroke; along
+        the path only)."""
         t_hit = (inputs.prediction[0] if inputs.prediction is not None
                  else plan.hit.t_hit if plan.hit is not None else plan.refused_t_hit)
         track = inputs.path.track_id if inputs.path is not None else plan.refused_track
-        again = t + self.adaptive.retry_period if retry and self.momp.retry else math.inf
+        again = t + self.adaptive.retry_period if retry else math.inf
         plan = replace(plan, refused_t_hit=t_hit, refused_track=track, retry_after=again,
                        refusals=plan.refusals + 1, pending=False, last_reason=f"refused: {reason}",
                        refused=(plan.refused + ((t, reason),))[-32:])

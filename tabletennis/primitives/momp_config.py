@@ -73,8 +73,15 @@ class MompConfig:
         about 15 ms.
     retry: with the hitting point chosen along the path, a ball for which no hitting point is found
         is tried again on the first prediction `AdaptiveConfig.retry_period` later, as the adaptive
-        player does (an early prediction is the least certain; a ball whose mixture was refused is
-        not: the gating learns from it). False: let go at the first refusal (the earlier rule).
+        player does (an early prediction is the least certain). False: let go at the first refusal
+        (the earlier rule).
+    retry_stroke: likewise, a ball whose mixture's stroke was refused (a limit, the table, no
+        follow-through) is tried again `retry_period` later, from a new hitting point and the
+        gating's weights there (on 16 balls of the chapter-2 run refused for J6's range, 14 were
+        then returned). The learner learns from the ball's last attempt: the refused mixture is
+        penalised only if the ball is not tried again (a retry that finds no hitting point leaves
+        a record without weights, which the gating cannot learn from). False: the refusal stands
+        (the earlier rule).
     duration_ratio: with StrokeDuration.FEASIBLE, each shorter duration tried is this share of the
         one before (the last tried is the stage machine's shortest hitting stage).
     crkr_output_scale: the exploration's standard deviations where CrKR knows nothing (Sigma = 1):
@@ -97,6 +104,7 @@ class MompConfig:
     follow_through: float = 0.12
     replan_interval: float = 0.03
     retry: bool = True
+    retry_stroke: bool = True
 
     def __post_init__(self) -> None:
         require_positive("MompConfig", dmp_time_step=self.dmp_time_step,
@@ -108,6 +116,10 @@ class MompConfig:
                 raise ConfigError(f"MompConfig.{name} must be one of {[m.value for m in kind]}, "
                                   f"got {getattr(self, name)!r}")
         require_in_range("MompConfig", "duration_ratio", self.duration_ratio, 0.3, 0.95)
+        for name in ("retry", "retry_stroke"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"MompConfig.{name} must be true or false, got "
+                                  f"{getattr(self, name)!r}")
         require_positive("MompConfig.crkr_output_scale",
                          **dict(zip(("q", "qd", "t"), self.crkr_output_scale)))
         for name in ("library", "state"):

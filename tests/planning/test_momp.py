@@ -3,6 +3,7 @@ one stroke, the mixture's exact motion handed from the source to the controller'
 joint state reached at the hitting time, and a refused mixture."""
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -148,28 +149,40 @@ def test_the_learned_player_waits_where_the_analytical_players_wait(setup):
 
 
 @pytest.mark.parametrize("retry", [True, False])
-def test_a_ball_with_no_hitting_point_along_the_path_is_tried_again_later(setup, retry):
-    # As the adaptive player: an early (noisy) prediction is the least certain. A ball whose
-    # mixture was refused is let go (the gating learns from it); retry=False lets every one go.
+@pytest.mark.parametrize("retry_stroke", [True, False])
+def test_a_ball_refused_along_the_path_is_tried_again_later(setup, retry, retry_stroke):
+    # As the adaptive player: an early (noisy) prediction is the least certain. A ball with no
+    # hitting point (MompConfig.retry), or whose mixture's stroke was refused (retry_stroke: 14 of
+    # 16 such balls of the chapter-2 run were returned on the retry), is tried again
+    # retry_period later; with the flag off it is let go. Another ball (track) is always fresh.
     from types import SimpleNamespace
 
     from tabletennis.planning.momp import Inputs, MompPlan
+    from tabletennis.planning.momp_meta import TrialRecord
+    from tabletennis.planning.planner import Refusal
     from tabletennis.quintic import Segment
 
     scenario, library, planner, _ = setup
-    momp = dataclasses.replace(scenario.momp, hitting_point=HittingPoint.PATH, retry=retry)
+    momp = dataclasses.replace(scenario.momp, hitting_point=HittingPoint.PATH, retry=retry,
+                               retry_stroke=retry_stroke)
     sm = MompStageMachine(planner, library, scenario.planner.stages, momp,
                           scenario.planner.adaptive)
-    inputs = Inputs(None, SimpleNamespace(track_id=3), None)
-    plan = MompPlan(Segment.hold(0.0, sm.rest))
-    refused = sm._refuse_ball(1.0, plan, inputs, "no feasible hit along the path", retry=True)
+    inputs = Inputs(None, SimpleNamespace(track_id=3), np.ones(library.size))
     period = scenario.planner.adaptive.retry_period
-    assert refused.refused_track == 3
-    assert not sm._fresh(1.0 + 0.5 * period, refused, inputs)
-    assert sm._fresh(1.0 + period, refused, inputs) is retry
-    let_go = sm._refuse_ball(1.0, plan, inputs, "the mixture's stroke: ...", to_rest=True)
-    assert not sm._fresh(10.0, let_go, inputs)
-    assert sm._fresh(10.0, let_go, Inputs(None, SimpleNamespace(track_id=4), None))
+    held = Segment.hold(0.0, sm.rest)
+    sm.chooser.first = lambda *a: Refusal("no feasible hit along the path")
+    stage, no_hit = sm.step(1.0, Stage.AWAITING, MompPlan(held), inputs)
+    sm._plan_stroke = lambda t, *a: (held, sm.rest, 0.0, math.inf, "the mixture's stroke: J6")
+    pending = MompPlan(held, pending=True, trial=TrialRecord.refused(0, ""))
+    stage_s, no_stroke = sm.step(1.0, Stage.AWAITING, pending, inputs)
+    assert stage is stage_s is Stage.AWAITING
+    assert no_hit.last_reason == "refused: no feasible hit along the path"
+    assert no_stroke.last_reason == "refused: the mixture's stroke: J6"
+    for plan, again in ((no_hit, retry), (no_stroke, retry_stroke)):
+        assert plan.refused_track == 3
+        assert not sm._fresh(1.0 + 0.5 * period, plan, inputs)
+        assert sm._fresh(1.0 + period, plan, inputs) is again
+        assert sm._fresh(1.0 + period, plan, Inputs(None, SimpleNamespace(track_id=4), None))
 
 
 def test_a_stroke_swinging_past_a_joint_limit_is_shortened_until_it_keeps_it(setup):
