@@ -89,11 +89,8 @@ def classify(impacts: Sequence[Impact], t_launch: float, scene: SceneConfig,
     after = [i for i in impacts if i.t >= t_launch - 1e-9]
     k = next((j for j, i in enumerate(after) if i.surface == "racket"), None)
     if k is None:
-        refused = [(t, reason) for t, reason in refusals if t >= t_launch - 1e-9]
-        if strokes:
-            refused = [(t, reason) for t, reason in refused
-                       if any(a - tolerance <= t <= b + tolerance for a, b in strokes)]
-        refused = [reason for _, reason in refused]
+        refused = [reason for t, reason in refusals if t >= t_launch - 1e-9 and (
+            not strokes or any(a - tolerance <= t <= b + tolerance for a, b in strokes))]
         if refused:
             return Classified(Result.REFUSED, reason=refused[0])
         if no_stroke is not None:

@@ -272,11 +272,13 @@ class MompStageMachine(StageMachine):
                       f"({why.removeprefix('the ')})")
         return prep, y0, T, hit.t_hit - T, first
 
-    def _stroke(self, weights, y0, hit: PlannedHit, t_s: float, duration: float, anchor=None):
+    def _stroke(self, weights, y0, hit: PlannedHit, t_s: float, duration: float, anchor=None,
+                check: bool = True):
         """The stroke's motion as the controller will get it and '' or why it is not allowed.
         From rest at y0 at the update t_s over `duration` (the source's input), or from anchor =
         (t_a, DmpState): the source's state after its update t_a. Sample k of the motion is the
-        source's state k steps after its anchor, which the controller gets at t_a + (k + 1) h."""
+        source's state k steps after its anchor, which the controller gets at t_a + (k + 1) h.
+        check=False: the motion alone (a stroke planned and checked already)."""
         h, lib = self.h, self.library
         model = lib.combined(weights, y0, hit.q_hit)
         if anchor is None:
@@ -290,6 +292,8 @@ class MompStageMachine(StageMachine):
         n = max(1, math.ceil((hit.t_hit - t_a - h) / h - 1e-9))
         run = rollout(model, state, t_end=n * h, dt=h)
         motion = SampledMotion(t_a + h, run, anchor=(t_a, state, model))
+        if not check:   # the stroke as planned and checked (_start_stroke)
+            return motion, ""
         why = self.feasibility.check(motion)
         why = why or self.clearance.segment_violation(motion)
         if why:
@@ -314,7 +318,7 @@ class MompStageMachine(StageMachine):
     def _start_stroke(self, t, plan: MompPlan) -> MompPlan:
         """HITTING from the update t (t_go on the update grid): the stroke's exact motion."""
         duration = plan.hit.t_hit - t - self.h
-        motion, _ = self._stroke(plan.trial.weights, plan.y0, plan.hit, t, duration)
+        motion, _ = self._stroke(plan.trial.weights, plan.y0, plan.hit, t, duration, check=False)
         return replace(plan, go=True, t_stage_start=t, t_go=t, dmp_duration=duration,
                        segment=motion, anchor=motion.anchor)
 
