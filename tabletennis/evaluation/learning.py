@@ -11,14 +11,17 @@ returned. Success: the return landed on the opponent's court. If the mixture was
 (the stage machine's `trial` output holds its responsibilities), every lambda_i is updated by the
 responsibility-weighted linear Bayesian regression of gating.py (a ball refused before any mixture was
 formed, e.g. no hit planned at all, teaches the gating nothing); with CrKR the trial's state,
-meta-parameters and reward join its data.
+meta-parameters and reward join its data. A ball tried again after its mixture's stroke was refused
+(MompConfig.retry_stroke) teaches one update per attempt (the stage machine's `trials`): each refused
+mixture with a miss's reward (it returned nothing), the last attempt with the outcome.
 
 Files in `out` (every one rewritten whole or appended, so that an interrupted run resumes where it
 stopped and, the trials being deterministic in (scenario, index, state), ends as an uninterrupted one):
 
     learned_state.npz     the learned state after the last completed trial (learned_state.py)
     trials.jsonl          one row per trial: trial, index, success, reward, distance_m, result,
-                          updated (gating), primitives_alive, running_success_rate; rows beyond the
+                          updated (gating), updates (one per mixture formed), primitives_alive,
+                          running_success_rate; rows beyond the
                           saved state's trial count are dropped on resume
     learning_curve.csv    trial, success, reward, running_success_rate, primitives_alive
     learning_curve.png    the running success rate and the primitives alive over the trials
@@ -151,21 +154,26 @@ class Learner:
         self.player.learned = self.state
         row = self.session.run(k)
         sm = self.player.stage_machine
-        record = sm.trial_output.Eval(sm.GetMyContextFromRoot(self.session.world.simulator
-                                                               .get_context()))
+        records = sm.trials_output.Eval(sm.GetMyContextFromRoot(self.session.world.simulator
+                                                                .get_context()))
         reward, distance, success = trial_reward(row, cfg)
-        gating, crkr, updated = self.state.gating, self.state.crkr, False
-        if record is not None and record.weights is not None:
-            lib = self.player.library
-            gating = update(gating, record.augmented, record.weights, reward, success, lib.states,
-                            lib.spread, cfg)
-            updated = True
-        if crkr is not None and record is not None and record.delta.size:
-            crkr = crkr.add(record.augmented, record.delta, reward)
+        miss = reward_of(cfg.miss_distance, cfg)
+        gating, crkr, updates = self.state.gating, self.state.crkr, 0
+        lib = self.player.library
+        for j, record in enumerate(records):
+            last = j == len(records) - 1   # the attempt whose outcome the row is
+            r, ok = (reward, success) if last else (miss, False)
+            if record.weights is not None:
+                gating = update(gating, record.augmented, record.weights, r, ok, lib.states,
+                                lib.spread, cfg)
+                updates += 1
+            if crkr is not None and record.delta.size:
+                crkr = crkr.add(record.augmented, record.delta, r)
         self.state = LearnedState(gating, crkr, trials=k + 1)
         recent = [r["success"] for r in self.rows[-(self.config.window - 1):]] + [success]
         out = {"trial": k, "index": k, "success": success, "reward": round(reward, 6),
-               "distance_m": round(distance, 6), "result": row["result"], "updated": updated,
+               "distance_m": round(distance, 6), "result": row["result"], "updated": updates > 0,
+               "updates": updates,
                "primitives_alive": int(np.count_nonzero(gating.alive())),
                "running_success_rate": round(float(np.mean(recent)), 6)}
         _append(self.out / TRIALS, out)   # before the state: a cut here reruns trial k

@@ -41,7 +41,9 @@ Input ports: StageMachine's (valid, t_hit, p_WHit, v_WHit, arm_state); path (abs
 Output ports: StageMachine's (desired_state, desired_acceleration, stage, planned_hit, refusals);
     augmented_state (S = 7); dmp_goal_position (7), dmp_goal_velocity (7), dmp_duration (1),
     dmp_start (1), dmp_reset (1), dmp_start_position (7) (to the DmpSource); use_dmp (1) (to the
-    switch); trial (abstract: the last ball's `TrialRecord`, for the learner).
+    switch); trial (abstract: the last ball's `TrialRecord`); trials (abstract: a tuple of the
+    ball's records, its earlier attempts' refused mixtures (retry_stroke) then `trial`, for the
+    learner).
 Parameters: first_ball_index (StageMachine's); exploration_seed (numeric: CrKR's draws use [seed,
     ball index]); the CrKR policy (abstract, None unless CRKR).
 State (abstract): the Stage, and the `MompPlan`.
@@ -86,6 +88,12 @@ class MompPlan(Plan):
     considered: tuple | None = None    # the last prediction a re-plan looked at
     t_replanned: float = -math.inf     # when the last re-plan was tried (MompConfig.replan_interval)
     trial: TrialRecord | None = None
+    attempts: tuple = ()               # the ball's earlier refused mixtures (retry_stroke)
+
+
+def _formed(record: TrialRecord | None) -> bool:
+    """Whether a ball's record is a mixture formed and refused (one the gating learns from)."""
+    return record is not None and record.weights is not None and not record.executed
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,6 +163,11 @@ class MompStageMachine(StageMachine):
         self.trial_output = self.DeclareAbstractOutputPort(
             "trial", lambda: AbstractValue.Make(None),
             lambda c, o: o.set_value(self.plan(c).trial), prerequisites_of_calc=plan_only)
+        self.trials_output = self.DeclareAbstractOutputPort(
+            "trials", lambda: AbstractValue.Make(()),
+            lambda c, o: o.set_value(self.plan(c).attempts + tuple(
+                r for r in (self.plan(c).trial,) if r is not None)),
+            prerequisites_of_calc=plan_only)
         self._seed_index = self.DeclareNumericParameter(BasicVector([0.0]))
         self._crkr_index = self.DeclareAbstractParameter(AbstractValue.Make(None))
 
@@ -205,7 +218,10 @@ class MompStageMachine(StageMachine):
                 return self._start_preparation(t, plan, inputs)
             if not self._fresh(t, plan, inputs):
                 return stage, replace(plan, reset=False)
-            plan = replace(plan, ball_index=plan.ball_index + 1, reset=False)
+            again = self.chooser.uses_path and inputs.path.track_id == plan.refused_track
+            earlier = plan.attempts + ((plan.trial,) if _formed(plan.trial) else ())
+            plan = replace(plan, ball_index=plan.ball_index + 1, reset=False,
+                           attempts=earlier if again else ())
             if not self.chooser.uses_path:
                 t_hp = inputs.prediction[0] - t
                 if t_hp < c.hitting_duration_min - _EPS:

@@ -40,11 +40,13 @@ def libraries(tmp_path_factory):
     return folder, good_path, save_library(folder / "mixed.npz", good + wild)
 
 
-def fixed_scenario(library):
+def fixed_scenario(library, retry_stroke=False):
     """The fixed serve, and one net clearance for every draw (-0.53: with the lower two the IK puts
     the blade within 10 mm of the table for this serve, and the ball is refused before any
-    primitive is asked), so that every trial is the same ball and only the learning changes."""
-    s = chapter3(library=str(library))
+    primitive is asked), so that every trial is the same ball and only the learning changes. A
+    refused stroke is let go (retry_stroke off) unless asked: a retry returns this ball before any
+    learning (test_a_refused_mixture_is_learned_from_though_the_ball_is_tried_again)."""
+    s = chapter3(library=str(library), retry_stroke=retry_stroke)
     strategy = dataclasses.replace(s.planner.strategy, net_heights=(-0.53,))
     return dataclasses.replace(s, launcher=dataclasses.replace(s.launcher, mode=ServeMode.FIXED),
                                planner=dataclasses.replace(s.planner, strategy=strategy))
@@ -71,6 +73,23 @@ def test_a_short_seeded_learning_run_raises_the_success_rate(libraries, tmp_path
                 "trials"):
         assert key in summary
     assert (out / "learned_state.npz").is_file()
+
+
+def test_a_refused_mixture_is_learned_from_though_the_ball_is_tried_again(libraries, tmp_path):
+    # With MompConfig.retry_stroke the wild mixture's refused stroke is followed by a retry further
+    # along the path, where the gating weighs the good primitives and the ball is returned. The
+    # learner updates the gating once per attempt: the refused mixture with a miss's reward, the
+    # returned one with its outcome; so the wild primitives are pruned as without the retry
+    # (learning from the last attempt alone, they never were: every trial was a success).
+    _, _, mixed = libraries
+    learner = Learner(fixed_scenario(mixed, retry_stroke=True), tmp_path / "learn",
+                      LearnConfig(trials=12, eval_balls=1, window=3))
+    s = learner.run()
+    rows = learner.rows
+    assert s["success_before"] == 1.0 and all(r["success"] for r in rows)
+    assert rows[0]["updates"] >= 2   # the refused attempt and the returned one
+    assert learner.state.gating.pruned[-2:].all()
+    assert rows[-1]["updates"] == 1   # the wild ones gone, the first attempt returns the ball
 
 
 def test_a_resumed_run_ends_as_an_uninterrupted_one(libraries, tmp_path):

@@ -183,6 +183,14 @@ def test_a_ball_refused_along_the_path_is_tried_again_later(setup, retry, retry_
         assert not sm._fresh(1.0 + 0.5 * period, plan, inputs)
         assert sm._fresh(1.0 + period, plan, inputs) is again
         assert sm._fresh(1.0 + period, plan, Inputs(None, SimpleNamespace(track_id=4), None))
+    # The ball's attempts (the learner's `trials`): the refused mixture is kept for a retry of
+    # its ball, and forgotten for another ball.
+    assert no_stroke.trial.weights is not None and not no_stroke.attempts
+    if retry_stroke:
+        _, retried = sm.step(1.0 + period, Stage.AWAITING, no_stroke, inputs)
+        assert retried.attempts == (no_stroke.trial,) and retried.trial.weights is None
+        other = Inputs(None, SimpleNamespace(track_id=4), None)
+        assert sm.step(1.0 + period, Stage.AWAITING, no_stroke, other)[1].attempts == ()
 
 
 def test_a_stroke_swinging_past_a_joint_limit_is_shortened_until_it_keeps_it(setup):
