@@ -338,5 +338,5 @@ momp:
   follow_through: 0.12
   replan_interval: 0.03
   retry: true
-  retry_stroke: false
+  retry_stroke: true
 seed: 0

@@ -10,7 +10,7 @@ and returning motions, and its safety stop (`guard`) are StageMachine's. Per bal
      point on the plane or along the path, or a CrKR draw); s~ goes to the gating
      (`augmented_state`). Along the path, a ball with no hitting point is tried again
      `AdaptiveConfig.retry_period` later (MompConfig.retry), as the adaptive player does, and so is
-     one whose stroke is refused in 2. if MompConfig.retry_stroke (off by default).
+     one whose stroke is refused in 2. (MompConfig.retry_stroke).
   2. One update later the gating's responsibilities c are back (`mixture_weights`): the mixture's
      start y_0 and duration T follow (primitives/momp.py). The preparation is the quickest feasible
      quintic to y_0 at rest (clear of the table, at least `MompConfig.min_preparation`); the stroke

@@ -78,12 +78,10 @@ class MompConfig:
     retry_stroke: likewise, a ball whose mixture's stroke was refused (a limit, the table, no
         follow-through) is tried again `retry_period` later, from a new hitting point and the
         gating's weights there (on 16 balls of the chapter-2 run refused for J6's range, 14 were
-        then returned; benchmarks/README.md). Off by default (the earlier rule: the refusal
-        stands) because the learner learns from a ball's last attempt: with it, a refused mixture
-        is penalised only if the ball is not tried again. In tests/evaluation/test_learning.py
-        the untrained mixture, whose two wild primitives are refused at the served ball's state,
-        then returns the ball on its retry, and the learner never sees the refusal. Meant for
-        evaluating a learned state; learning with it is not measured.
+        then returned; benchmarks/README.md). The learner updates the gating once per attempt,
+        the refused mixture with a miss's reward (evaluation/learning.py), so a refused mixture is
+        learned from though its ball is returned later. False: the refusal stands (the earlier
+        rule, and the thesis's robot, which struck once per ball).
     duration_ratio: with StrokeDuration.FEASIBLE, each shorter duration tried is this share of the
         one before (the last tried is the stage machine's shortest hitting stage).
     crkr_output_scale: the exploration's standard deviations where CrKR knows nothing (Sigma = 1):
@@ -106,7 +104,7 @@ class MompConfig:
     follow_through: float = 0.12
     replan_interval: float = 0.03
     retry: bool = True
-    retry_stroke: bool = False
+    retry_stroke: bool = True
 
     def __post_init__(self) -> None:
         require_positive("MompConfig", dmp_time_step=self.dmp_time_step,
