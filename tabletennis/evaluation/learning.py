@@ -11,9 +11,10 @@ returned. Success: the return landed on the opponent's court. If the mixture was
 (the stage machine's `trial` output holds its responsibilities), every lambda_i is updated by the
 responsibility-weighted linear Bayesian regression of gating.py (a ball refused before any mixture was
 formed, e.g. no hit planned at all, teaches the gating nothing); with CrKR the trial's state,
-meta-parameters and reward join its data. A ball tried again after its mixture's stroke was refused
-(MompConfig.retry_stroke) teaches one update per attempt (the stage machine's `trials`): each refused
-mixture with a miss's reward (it returned nothing), the last attempt with the outcome.
+meta-parameters and reward join its data. A ball tried again along its path, after its mixture's
+stroke was refused (MompConfig.retry_stroke) or ran and missed, teaches one update per mixture formed
+(the stage machine's `trials`): its last stroke that ran with the outcome, every other with a miss's
+reward (it returned nothing).
 
 Files in `out` (every one rewritten whole or appended, so that an interrupted run resumes where it
 stopped and, the trials being deterministic in (scenario, index, state), ends as an uninterrupted one):
@@ -91,6 +92,17 @@ def trial_reward(row: dict, config: GatingConfig) -> tuple[float, float, bool]:
     return reward_of(distance, config), distance, bool(row.get("on_court"))
 
 
+def attempt_rewards(records, reward: float, success: bool, config: GatingConfig) -> list:
+    """(record, reward, success) for each of a ball's records (the stage machine's `trials`): the
+    outcome's (reward, success) to its last stroke that ran (to its last record if none ran), a
+    miss's to every other (module docstring)."""
+    ran = [j for j, record in enumerate(records) if record.executed]
+    scored = ran[-1] if ran else len(records) - 1
+    miss = reward_of(config.miss_distance, config)
+    return [(record, *((reward, success) if j == scored else (miss, False)))
+            for j, record in enumerate(records)]
+
+
 def _append(path: Path, row: dict) -> None:
     with path.open("a") as f:
         f.write(json.dumps(row) + "\n")
@@ -157,12 +169,9 @@ class Learner:
         records = sm.trials_output.Eval(sm.GetMyContextFromRoot(self.session.world.simulator
                                                                 .get_context()))
         reward, distance, success = trial_reward(row, cfg)
-        miss = reward_of(cfg.miss_distance, cfg)
         gating, crkr, updates = self.state.gating, self.state.crkr, 0
         lib = self.player.library
-        for j, record in enumerate(records):
-            last = j == len(records) - 1   # the attempt whose outcome the row is
-            r, ok = (reward, success) if last else (miss, False)
+        for record, r, ok in attempt_rewards(records, reward, success, cfg):
             if record.weights is not None:
                 gating = update(gating, record.augmented, record.weights, r, ok, lib.states,
                                 lib.spread, cfg)

@@ -42,8 +42,8 @@ Output ports: StageMachine's (desired_state, desired_acceleration, stage, planne
     augmented_state (S = 7); dmp_goal_position (7), dmp_goal_velocity (7), dmp_duration (1),
     dmp_start (1), dmp_reset (1), dmp_start_position (7) (to the DmpSource); use_dmp (1) (to the
     switch); trial (abstract: the last ball's `TrialRecord`); trials (abstract: a tuple of the
-    ball's records, its earlier attempts' refused mixtures (retry_stroke) then `trial`, for the
-    learner).
+    ball's records, for the learner: the mixtures of its earlier attempts along the path, refused
+    (retry_stroke) or run and missed, then `trial`).
 Parameters: first_ball_index (StageMachine's); exploration_seed (numeric: CrKR's draws use [seed,
     ball index]); the CrKR policy (abstract, None unless CRKR).
 State (abstract): the Stage, and the `MompPlan`.
@@ -88,12 +88,8 @@ class MompPlan(Plan):
     considered: tuple | None = None    # the last prediction a re-plan looked at
     t_replanned: float = -math.inf     # when the last re-plan was tried (MompConfig.replan_interval)
     trial: TrialRecord | None = None
-    attempts: tuple = ()               # the ball's earlier refused mixtures (retry_stroke)
-
-
-def _formed(record: TrialRecord | None) -> bool:
-    """Whether a ball's record is a mixture formed and refused (one the gating learns from)."""
-    return record is not None and record.weights is not None and not record.executed
+    attempts: tuple = ()               # the ball's earlier mixtures (TrialRecords), see `trials`
+    track: int = -1                    # the track of the ball they belong to (path), or -1
 
 
 @dataclass(frozen=True, eq=False)
@@ -218,10 +214,13 @@ class MompStageMachine(StageMachine):
                 return self._start_preparation(t, plan, inputs)
             if not self._fresh(t, plan, inputs):
                 return stage, replace(plan, reset=False)
-            again = self.chooser.uses_path and inputs.path.track_id == plan.refused_track
-            earlier = plan.attempts + ((plan.trial,) if _formed(plan.trial) else ())
-            plan = replace(plan, ball_index=plan.ball_index + 1, reset=False,
-                           attempts=earlier if again else ())
+            track = inputs.path.track_id if self.chooser.uses_path else -1
+            earlier = ()
+            if track == plan.track and track >= 0 and plan.trial is not None:   # the same ball
+                formed = plan.trial.weights is not None
+                earlier = plan.attempts + ((plan.trial,) if formed else ())
+            plan = replace(plan, ball_index=plan.ball_index + 1, reset=False, attempts=earlier,
+                           track=track)
             if not self.chooser.uses_path:
                 t_hp = inputs.prediction[0] - t
                 if t_hp < c.hitting_duration_min - _EPS:

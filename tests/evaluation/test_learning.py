@@ -11,7 +11,8 @@ import pytest
 
 from tabletennis.cli import main
 from tabletennis.evaluation.episode import Session
-from tabletennis.evaluation.learning import LearnConfig, Learner, trial_reward
+from tabletennis.evaluation.learning import (LearnConfig, Learner, attempt_rewards,
+                                             trial_reward)
 from tabletennis.primitives.demonstrations import library_from_demonstrations, save_demonstrations
 from tabletennis.primitives.gating import GatingConfig
 from tabletennis.primitives.library import LibraryEntry, save_library
@@ -90,6 +91,26 @@ def test_a_refused_mixture_is_learned_from_though_the_ball_is_tried_again(librar
     assert rows[0]["updates"] >= 2   # the refused attempt and the returned one
     assert learner.state.gating.pruned[-2:].all()
     assert rows[-1]["updates"] == 1   # the wild ones gone, the first attempt returns the ball
+
+
+def test_the_outcome_goes_to_the_stroke_that_ran_and_a_miss_to_every_other_attempt():
+    # A ball's attempts along its path: a refused mixture, a stroke that ran and missed, a refused
+    # retry, the stroke that returned it, then a refusal on its way out (no hitting point).
+    from tabletennis.planning.momp_meta import TrialRecord
+
+    cfg = GatingConfig()
+    w = np.ones(3)
+    refused = TrialRecord(0, np.zeros(6), np.zeros(0), weights=w, reason="J6")
+    ran = dataclasses.replace(refused, executed=True, reason="")
+    records = (refused, ran, refused, ran, TrialRecord.refused(4, "no hitting point"))
+    scored = attempt_rewards(records, 0.9, True, cfg)
+    miss = np.exp(-cfg.miss_distance)
+    assert [(r, ok) for _, r, ok in scored] == [(pytest.approx(miss), False)] * 3 + [
+        (0.9, True), (pytest.approx(miss), False)]
+    assert [x[0] for x in scored] == list(records)
+    # Nothing ran: the outcome (a refusal's miss) is the last record's.
+    assert [ok for *_, ok in attempt_rewards((refused,), 0.0, False, cfg)] == [False]
+    assert attempt_rewards((refused,), 0.25, True, cfg)[0][1:] == (0.25, True)
 
 
 def test_a_resumed_run_ends_as_an_uninterrupted_one(libraries, tmp_path):

@@ -173,7 +173,7 @@ def test_a_ball_refused_along_the_path_is_tried_again_later(setup, retry, retry_
     sm.chooser.first = lambda *a: Refusal("no feasible hit along the path")
     stage, no_hit = sm.step(1.0, Stage.AWAITING, MompPlan(held), inputs)
     sm._plan_stroke = lambda t, *a: (held, sm.rest, 0.0, math.inf, "the mixture's stroke: J6")
-    pending = MompPlan(held, pending=True, trial=TrialRecord.refused(0, ""))
+    pending = MompPlan(held, pending=True, trial=TrialRecord.refused(0, ""), track=3)
     stage_s, no_stroke = sm.step(1.0, Stage.AWAITING, pending, inputs)
     assert stage is stage_s is Stage.AWAITING
     assert no_hit.last_reason == "refused: no feasible hit along the path"
@@ -183,14 +183,17 @@ def test_a_ball_refused_along_the_path_is_tried_again_later(setup, retry, retry_
         assert not sm._fresh(1.0 + 0.5 * period, plan, inputs)
         assert sm._fresh(1.0 + period, plan, inputs) is again
         assert sm._fresh(1.0 + period, plan, Inputs(None, SimpleNamespace(track_id=4), None))
-    # The ball's attempts (the learner's `trials`): the refused mixture is kept for a retry of
-    # its ball, and forgotten for another ball.
+    # The ball's attempts (the learner's `trials`): a mixture refused, or run and missed, is kept
+    # for the next attempt at its ball, and forgotten for another ball.
     assert no_stroke.trial.weights is not None and not no_stroke.attempts
-    if retry_stroke:
-        _, retried = sm.step(1.0 + period, Stage.AWAITING, no_stroke, inputs)
-        assert retried.attempts == (no_stroke.trial,) and retried.trial.weights is None
-        other = Inputs(None, SimpleNamespace(track_id=4), None)
-        assert sm.step(1.0 + period, Stage.AWAITING, no_stroke, other)[1].attempts == ()
+    other = Inputs(None, SimpleNamespace(track_id=4), None)
+    ran = dataclasses.replace(no_stroke, trial=dataclasses.replace(no_stroke.trial, executed=True),
+                              refused_track=-1)
+    for plan in ((no_stroke, ran) if retry_stroke else (ran,)):
+        _, again = sm.step(1.0 + period, Stage.AWAITING, plan, inputs)
+        assert again.attempts == (plan.trial,) and again.trial.weights is None
+        assert sm.step(1.0 + period, Stage.AWAITING, plan, other)[1].attempts == ()
+    assert sm.step(1.0 + period, Stage.AWAITING, no_hit, inputs)[1].attempts == ()
 
 
 def test_a_stroke_swinging_past_a_joint_limit_is_shortened_until_it_keeps_it(setup):
