@@ -15,7 +15,8 @@ tabletennis.ball), `share_perception`, `share_stage_machine` (the stage machine 
 calls; `share_adaptive_stage_machine` for the adaptive player's), `share_controller` (the inverse-dynamics controller, C++ inside the plant's step: its torque
 evaluated alone, times one evaluation per plant step), `share_launcher` (solving each serve), and for
 the learned player `share_momp` (its stage machine, with the planner and the mixture's checks it
-calls) and `share_dmp_source` (the DmpSource's updates).
+calls) and `share_dmp_source` (the DmpSource's updates); `share_audit`: the reachability audit of
+the serves not hit (evaluation/audit.py, after each such serve; EpisodeConfig.audit turns it off).
 Goal (issue): 1000 serves with noisy perception in under 3 minutes with 2 workers (>= 333 a minute).
 
 The floor under those figures, what a serve costs before anything is planned:
@@ -57,6 +58,9 @@ _ENTRIES = {
     "perception": ("perception/", {"_update", "calc", "_calc_p", "_calc_t", "_calc_valid",
                                    "_calc_kind"}),
     "launcher": ("world/launcher.py", {"serve"}),
+    # The reachability audit of each serve not hit (evaluation/audit.py): the evaluation's own
+    # diagnosis, after the serve (EpisodeConfig.audit); counted in the world's share before.
+    "audit": ("evaluation/audit.py", {"audit_serve"}),
 }
 
 
