@@ -339,4 +339,6 @@ momp:
   replan_interval: 0.03
   retry: true
   retry_stroke: true
+  abort_distance: 0.1
+  abort_after: 3
 seed: 0

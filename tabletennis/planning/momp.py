@@ -32,7 +32,9 @@ and returning motions, and its safety stop (`guard`) are StageMachine's. Per bal
      source's steps and its goal changes), for the safety stop's look-ahead and the follow-through.
      The goal follows a moved prediction (noisy perception) up to `replan_cutoff` before the hit,
      at most once every `MompConfig.replan_interval`; the mixture's weights stay those of the first
-     plan.
+     plan. A re-plan that fails keeps the old plan, unless the last `MompConfig.abort_after` did
+     with the ball passing farther than `abort_distance` from its hitting point: the stroke is
+     stopped (the arm to rest) and the ball tried again (retry_stroke).
   4. At t_hit FINISHING: the follow-through from the stroke's end (MompConfig.follow_through, as the
      adaptive player's), `dmp_reset`, then AWAITING back at rest.
 
@@ -90,6 +92,7 @@ class MompPlan(Plan):
     trial: TrialRecord | None = None
     attempts: tuple = ()               # the ball's earlier mixtures (TrialRecords), see `trials`
     track: int = -1                    # the track of the ball they belong to (path), or -1
+    doomed: int = 0                    # failed re-plans in a row that would miss (abort_after)
 
 
 @dataclass(frozen=True, eq=False)
@@ -234,18 +237,19 @@ class MompStageMachine(StageMachine):
             hit, trial = chosen
             return stage, replace(plan, pending=True, hit=hit, augmented=trial.augmented,
                                   trial=trial, replans=0, failed_replan=None, considered=None,
+                                  doomed=0,
                                   last_reason="")
         if stage is Stage.PREPARATION:
             if t >= plan.t_go - _EPS:
                 return Stage.HITTING, self._start_stroke(t, plan)
-            return stage, self._replan(t, plan, inputs)
+            return self._replanned(t, stage, plan, inputs)
         if stage is Stage.HITTING:
             if t >= plan.hit.t_hit - _EPS:
                 q1, qd1, _ = plan.segment.at(t)
                 return Stage.FINISHING, replace(plan, segment=self._follow_through(t, q1, qd1)[0],
                                                 t_stage_start=t, go=False, reset=True,
                                                 anchor=None)
-            return stage, self._replan(t, plan, inputs)
+            return self._replanned(t, stage, plan, inputs)
         if t >= plan.segment.t1 - _EPS:   # FINISHING done
             rested = self._to_rest(t, replace(plan, hit=None, reset=False), "")
             return Stage.AWAITING, replace(rested, y0=None, augmented=None, t_go=math.inf)
@@ -337,6 +341,24 @@ class MompStageMachine(StageMachine):
         return replace(plan, go=True, t_stage_start=t, t_go=t, dmp_duration=duration,
                        segment=motion, anchor=motion.anchor)
 
+    def _replanned(self, t, stage, plan: MompPlan, inputs: Inputs):
+        """(stage, plan) after `_replan`; a stroke whose last MompConfig.abort_after re-plans
+        failed with its ball passing farther than abort_distance from its hitting point is
+        stopped and its ball tried again (with retry_stroke, along the path)."""
+        new = self._replan(t, plan, inputs)
+        m = self.momp
+        if (new.failed_replan is None or new.t_replanned != t or not m.retry_stroke
+                or m.abort_distance <= 0.0 or not self.chooser.uses_path):
+            return stage, new
+        miss = self.chooser.miss_distance(inputs.path, new.hit)
+        new = replace(new, doomed=new.doomed + 1 if miss > m.abort_distance else 0)
+        if new.doomed < m.abort_after:
+            return stage, new
+        failed = new.last_reason.removeprefix("re-plan kept the old plan: ")
+        why = f"the stroke would pass {miss:.2f} m from the ball, and its re-plan: {failed}"
+        new = replace(new, trial=replace(new.trial, reason=why))
+        return Stage.AWAITING, self._refuse_ball(t, new, inputs, why, to_rest=True, retry=True)
+
     def _replan(self, t, plan: MompPlan, inputs: Inputs) -> MompPlan:
         """A new goal (and duration) when the prediction moved (module docstring, 3.)."""
         c, hit = self.config, plan.hit
@@ -373,14 +395,15 @@ class MompStageMachine(StageMachine):
                 return replace(plan, failed_replan=key,
                                last_reason=f"re-plan kept the old plan: {why}")
             return replace(plan, hit=new, dmp_duration=duration, segment=motion,
-                           anchor=motion.anchor, replans=plan.replans + 1, failed_replan=None)
+                           anchor=motion.anchor, replans=plan.replans + 1, failed_replan=None,
+                           doomed=0)
         q, qd, qdd = plan.segment.at(t)
         prep, y0, T, t_go, why = self._plan_stroke(t, q, qd, qdd, new, w)
         if why:
             return replace(plan, failed_replan=key,
                            last_reason=f"re-plan kept the old plan: {why}")
         return replace(plan, hit=new, segment=prep, y0=y0, t_go=t_go, dmp_duration=T - self.h,
-                       replans=plan.replans + 1, failed_replan=None)
+                       replans=plan.replans + 1, failed_replan=None, doomed=0)
 
     def _key(self, inputs: Inputs):
         """What identifies one prediction (each is considered for a re-plan once)."""

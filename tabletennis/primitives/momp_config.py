@@ -22,7 +22,7 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass, field
 
-from tabletennis.config import require_in_range, require_positive
+from tabletennis.config import require_in_range, require_nonnegative, require_positive
 from tabletennis.errors import ConfigError
 from tabletennis.primitives.crkr import CrkrConfig
 from tabletennis.primitives.gating import GatingConfig
@@ -82,6 +82,15 @@ class MompConfig:
         the refused mixture with a miss's reward (evaluation/learning.py), so a refused mixture is
         learned from though its ball is returned later. False: the refusal stands (the earlier
         rule, and the thesis's robot, which struck once per ball).
+    abort_distance, abort_after: with retry_stroke, a stroke whose last `abort_after` re-plans
+        failed (the old plan is kept) while the predicted path passed farther than
+        `abort_distance` [m] from its hitting point at its hitting time is stopped (the arm sent
+        to rest) and its ball tried again `retry_period` later from where the arm is: it would
+        miss. (After one such re-plan, 0.02 s after the first prediction, two strokes of 80 that
+        later re-plans would have saved were stopped.) (In the chapter-2 run the learned player's
+        missed strokes passed a median 18 cm from the ball, their goals reached to 1-4 mm, after
+        every re-plan from the filter's moving prediction had left the limits.) The blade's
+        radius is 8 cm. 0: run the kept plan to its end (the earlier rule).
     duration_ratio: with StrokeDuration.FEASIBLE, each shorter duration tried is this share of the
         one before (the last tried is the stage machine's shortest hitting stage).
     crkr_output_scale: the exploration's standard deviations where CrKR knows nothing (Sigma = 1):
@@ -105,8 +114,11 @@ class MompConfig:
     replan_interval: float = 0.03
     retry: bool = True
     retry_stroke: bool = True
+    abort_distance: float = 0.1
+    abort_after: int = 3
 
     def __post_init__(self) -> None:
+        require_nonnegative("MompConfig", abort_distance=self.abort_distance)
         require_positive("MompConfig", dmp_time_step=self.dmp_time_step,
                          min_preparation=self.min_preparation, follow_through=self.follow_through,
                          replan_interval=self.replan_interval)
@@ -116,6 +128,10 @@ class MompConfig:
                 raise ConfigError(f"MompConfig.{name} must be one of {[m.value for m in kind]}, "
                                   f"got {getattr(self, name)!r}")
         require_in_range("MompConfig", "duration_ratio", self.duration_ratio, 0.3, 0.95)
+        if (isinstance(self.abort_after, bool) or not isinstance(self.abort_after, int)
+                or self.abort_after < 1):
+            raise ConfigError(f"MompConfig.abort_after must be an integer >= 1, got "
+                              f"{self.abort_after!r}")
         for name in ("retry", "retry_stroke"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"MompConfig.{name} must be true or false, got "

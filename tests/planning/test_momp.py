@@ -196,6 +196,56 @@ def test_a_ball_refused_along_the_path_is_tried_again_later(setup, retry, retry_
     assert sm.step(1.0 + period, Stage.AWAITING, no_hit, inputs)[1].attempts == ()
 
 
+def test_a_stroke_that_would_miss_after_a_failed_re_plan_is_stopped_and_its_ball_tried_again(
+        setup):
+    # MompConfig.abort_distance: in the chapter-2 run every missed stroke of the learned player
+    # had kept its first plan after its re-plans left the limits, and passed a median 18 cm from
+    # the ball. A failed re-plan with the predicted ball farther than abort_distance from the hit
+    # stops the stroke (the arm to rest) and tries the ball again retry_period later, once the
+    # last abort_after (3) re-plans failed so; nearer, sooner, or with the switch off, the kept
+    # plan runs on.
+    from types import SimpleNamespace
+
+    from tabletennis.planning.momp import Inputs, MompPlan
+    from tabletennis.planning.momp_meta import TrialRecord
+    from tabletennis.quintic import Segment
+
+    scenario, library, planner, crossing = setup
+    t_hit = 0.1 + crossing.t_hit - crossing.t_from
+    hit = planner.plan(t_hit, crossing.p_WHit, crossing.v_WHit, 1)
+    period = scenario.planner.adaptive.retry_period
+    trial = TrialRecord(1, np.zeros(7), np.zeros(15), weights=np.ones(library.size),
+                        executed=True)
+
+    def replanned(offset, doomed=2, **momp):
+        momp = dataclasses.replace(scenario.momp, hitting_point=HittingPoint.PATH, **momp)
+        sm = MompStageMachine(planner, library, scenario.planner.stages, momp,
+                              scenario.planner.adaptive)
+        sm._replan = lambda t, plan, inputs: dataclasses.replace(
+            plan, failed_replan=(3, t), t_replanned=t,
+            last_reason="re-plan kept the old plan: joint 6 passes its position limit")
+        sample = lambda ts: (np.array([hit.p_WHit + offset]), np.array([hit.v_WHit]))  # noqa
+        path = SimpleNamespace(track_id=3, t_estimate=0.2, path=SimpleNamespace(
+            t_start=0.0, t_end=5.0, sample=sample))
+        plan = MompPlan(Segment.hold(0.0, READY), hit=hit, trial=trial, t_go=0.4, track=3,
+                        ball_index=1, doomed=doomed)
+        return sm.step(0.2, Stage.PREPARATION, plan, Inputs(None, path, None))
+
+    stage, plan = replanned(np.array([0.0, 0.0, 0.3]))
+    assert stage is Stage.AWAITING and plan.hit is None and plan.refused_track == 3
+    assert plan.retry_after == pytest.approx(0.2 + period)
+    assert plan.last_reason == ("refused: the stroke would pass 0.30 m from the ball, and its "
+                                "re-plan: joint 6 passes its position limit")
+    assert plan.trial.executed and plan.trial.reason.startswith("the stroke would pass")
+    np.testing.assert_allclose(plan.segment.at(plan.segment.t1)[0], READY, atol=1e-9)
+    for offset, momp in ((0.05, {}), (0.3, dict(retry_stroke=False)),
+                         (0.3, dict(abort_distance=0.0)), (0.3, dict(doomed=1))):
+        stage, plan = replanned(np.array([0.0, 0.0, offset]), **momp)
+        assert stage is Stage.PREPARATION and plan.hit is hit
+        if "doomed" in momp or offset < 0.1:   # the count: up by one, or back to 0 when nearer
+            assert plan.doomed == (0 if offset < 0.1 else 2)
+
+
 def test_a_stroke_swinging_past_a_joint_limit_is_shortened_until_it_keeps_it(setup):
     # The mixture's moving target (Eq. 3.8's quintic) from rest to a goal velocity g-dot_f swings
     # back by about 0.2 g-dot_f T before it meets the goal: J6 waiting at -1.25 rad (0.25 rad from
