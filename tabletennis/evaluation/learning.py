@@ -22,8 +22,8 @@ stopped and, the trials being deterministic in (scenario, index, state), ends as
     learned_state.npz     the learned state after the last completed trial (learned_state.py)
     trials.jsonl          one row per trial: trial, index, success, reward, distance_m, result,
                           updated (gating), updates (one per mixture formed), primitives_alive,
-                          running_success_rate; rows beyond the
-                          saved state's trial count are dropped on resume
+                          running_success_rate; rows beyond the saved state's trial count are
+                          dropped on resume
     learning_curve.csv    trial, success, reward, running_success_rate, primitives_alive
     learning_curve.png    the running success rate and the primitives alive over the trials
     eval_before.jsonl,    the evaluation serves (rows of episode.py) with the state before learning

@@ -95,6 +95,11 @@ class MompPlan(Plan):
     doomed: int = 0                    # failed re-plans in a row that would miss (abort_after)
 
 
+def _trials(plan: MompPlan) -> tuple:
+    """The ball's records, its earlier attempts' then the last (the `trials` output)."""
+    return plan.attempts + ((plan.trial,) if plan.trial is not None else ())
+
+
 @dataclass(frozen=True, eq=False)
 class Inputs:
     """One update's inputs: the hitting-plane prediction (t_hit, p_WHit, v_WHit) or None, the
@@ -164,8 +169,7 @@ class MompStageMachine(StageMachine):
             lambda c, o: o.set_value(self.plan(c).trial), prerequisites_of_calc=plan_only)
         self.trials_output = self.DeclareAbstractOutputPort(
             "trials", lambda: AbstractValue.Make(()),
-            lambda c, o: o.set_value(self.plan(c).attempts + tuple(
-                r for r in (self.plan(c).trial,) if r is not None)),
+            lambda c, o: o.set_value(_trials(self.plan(c))),
             prerequisites_of_calc=plan_only)
         self._seed_index = self.DeclareNumericParameter(BasicVector([0.0]))
         self._crkr_index = self.DeclareAbstractParameter(AbstractValue.Make(None))

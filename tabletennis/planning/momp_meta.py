@@ -25,9 +25,8 @@ the learner needs after the trial), or a Refusal saying why the ball is let go.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
+from dataclasses import dataclass
 
 import numpy as np
 

@@ -86,11 +86,12 @@ class MompConfig:
         failed (the old plan is kept) while the predicted path passed farther than
         `abort_distance` [m] from its hitting point at its hitting time is stopped (the arm sent
         to rest) and its ball tried again `retry_period` later from where the arm is: it would
-        miss. (After one such re-plan, 0.02 s after the first prediction, two strokes of 80 that
-        later re-plans would have saved were stopped.) (In the chapter-2 run the learned player's
-        missed strokes passed a median 18 cm from the ball, their goals reached to 1-4 mm, after
-        every re-plan from the filter's moving prediction had left the limits.) The blade's
-        radius is 8 cm. 0: run the kept plan to its end (the earlier rule).
+        miss. In the chapter-2 run the learned player's missed strokes had reached their goals
+        to 1-4 mm and passed a median 18 cm from the ball, after every re-plan on the filter's
+        moving prediction had left the limits; the blade's radius is 8 cm. Stopping after one
+        such re-plan (0.02 s after the first prediction) also stopped strokes that later
+        re-plans would have saved (2 of 80 serves; benchmarks/README.md). abort_distance 0: run
+        the kept plan to its end (the earlier rule).
     duration_ratio: with StrokeDuration.FEASIBLE, each shorter duration tried is this share of the
         one before (the last tried is the stage machine's shortest hitting stage).
     crkr_output_scale: the exploration's standard deviations where CrKR knows nothing (Sigma = 1):
