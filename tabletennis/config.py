@@ -148,6 +148,12 @@ def require_nonnegative(owner: str, **values: float) -> None:
             raise ConfigError(f"{owner}.{name} must be a non-negative finite number, got {v!r}")
 
 
+def require_integer(owner: str, name: str, v: int, minimum: int) -> None:
+    """An integer (not a bool) of at least `minimum`, else a ConfigError naming it."""
+    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
+        raise ConfigError(f"{owner}.{name} must be an integer >= {minimum}, got {v!r}")
+
+
 def require_in_range(owner: str, name: str, v: float, lo: float, hi: float) -> None:
     if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
         raise ConfigError(f"{owner}.{name} must lie in [{lo}, {hi}], got {v!r}")

@@ -27,7 +27,7 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 
-from tabletennis.config import require_nonnegative, require_positive
+from tabletennis.config import require_integer, require_nonnegative, require_positive
 from tabletennis.errors import ConfigError
 from tabletennis.frames import SceneConfig
 from tabletennis.world.models import (add_scene, arm_joints, arm_limits,
@@ -60,9 +60,7 @@ class ClearanceConfig:
                             blade_margin=self.blade_margin, self_margin=self.self_margin)
         require_positive("ClearanceConfig", rise=self.rise, sample_step=self.sample_step,
                          cap=self.cap)
-        if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples < 2:
-            raise ConfigError(f"ClearanceConfig.samples must be an integer >= 2, got "
-                              f"{self.samples!r}")
+        require_integer("ClearanceConfig", "samples", self.samples, 2)
 
 
 class TableClearance:

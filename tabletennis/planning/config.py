@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from tabletennis.config import require_nonnegative, require_positive
+from tabletennis.config import require_integer, require_nonnegative, require_positive
 from tabletennis.errors import ConfigError
 from tabletennis.frames import HittingPlaneConfig
 from tabletennis.planning.clearance import ClearanceConfig
@@ -153,10 +153,7 @@ class StageMachineConfig:
                          follow_through=self.follow_through,
                          replan_position=self.replan_position, replan_time=self.replan_time,
                          replan_velocity=self.replan_velocity)
-        if (isinstance(self.replan_attempts, bool) or not isinstance(self.replan_attempts, int)
-                or self.replan_attempts < 0):
-            raise ConfigError(f"StageMachineConfig.replan_attempts must be an integer >= 0, got "
-                              f"{self.replan_attempts!r}")
+        require_integer("StageMachineConfig", "replan_attempts", self.replan_attempts, 0)
         if not 0.0 <= self.cruise_ramp < 0.5:
             raise ConfigError(f"StageMachineConfig.cruise_ramp must lie in [0, 0.5), got "
                               f"{self.cruise_ramp!r}")
@@ -223,10 +220,7 @@ class AdaptiveConfig:
     target_attempts: int = 8
 
     def __post_init__(self) -> None:
-        if (isinstance(self.target_attempts, bool) or not isinstance(self.target_attempts, int)
-                or self.target_attempts < 1):
-            raise ConfigError(f"AdaptiveConfig.target_attempts must be an integer >= 1, got "
-                              f"{self.target_attempts!r}")
+        require_integer("AdaptiveConfig", "target_attempts", self.target_attempts, 1)
         require_nonnegative("AdaptiveConfig", end_clearance=self.end_clearance,
                             z_below_end=self.z_below_end)
         require_positive("AdaptiveConfig", min_stroke=self.min_stroke, min_lead=self.min_lead,
@@ -259,7 +253,4 @@ class PlannerConfig:
     target_attempts: int = 8
 
     def __post_init__(self) -> None:
-        if (isinstance(self.target_attempts, bool) or not isinstance(self.target_attempts, int)
-                or self.target_attempts < 1):
-            raise ConfigError(f"PlannerConfig.target_attempts must be an integer >= 1, got "
-                              f"{self.target_attempts!r}")
+        require_integer("PlannerConfig", "target_attempts", self.target_attempts, 1)

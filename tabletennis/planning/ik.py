@@ -33,7 +33,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.solvers import MathematicalProgram, SnoptSolver, Solve
 
-from tabletennis.config import require_nonnegative, require_positive
+from tabletennis.config import require_integer, require_nonnegative, require_positive
 from tabletennis.errors import ConfigError, TableTennisError
 from tabletennis.frames import SceneConfig
 from tabletennis.planning.clearance import ClearanceConfig, TableClearance
@@ -89,10 +89,7 @@ class IKConfig:
     def __post_init__(self) -> None:
         if self.solver not in ("eq_2_7", "snopt"):
             raise ConfigError(f"IKConfig.solver must be 'eq_2_7' or 'snopt', got {self.solver!r}")
-        if (isinstance(self.iterations, bool) or not isinstance(self.iterations, int)
-                or self.iterations < 1):
-            raise ConfigError(f"IKConfig.iterations must be an integer >= 1, got "
-                              f"{self.iterations!r}")
+        require_integer("IKConfig", "iterations", self.iterations, 1)
         if len(self.weights) != 7:
             raise ConfigError(f"IKConfig.weights needs 7 values, got {len(self.weights)}")
         for i, w in enumerate(self.weights):

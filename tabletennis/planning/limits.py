@@ -24,8 +24,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces
 
-from tabletennis.config import require_in_range, require_positive
-from tabletennis.errors import ConfigError
+from tabletennis.config import require_in_range, require_integer, require_positive
 from tabletennis.frames import SceneConfig
 from tabletennis.world.actuators import available_torque
 from tabletennis.world.models import ArmLimits, add_arm_only
@@ -44,9 +43,7 @@ class FeasibilityConfig:
     max_duration: float = 4.0
 
     def __post_init__(self) -> None:
-        if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples < 3:
-            raise ConfigError(f"FeasibilityConfig.samples must be an integer >= 3, got "
-                              f"{self.samples!r}")
+        require_integer("FeasibilityConfig", "samples", self.samples, 3)
         require_in_range("FeasibilityConfig", "speed_fraction", self.speed_fraction, 0.1, 1.0)
         require_in_range("FeasibilityConfig", "torque_fraction", self.torque_fraction, 0.1, 1.0)
         require_positive("FeasibilityConfig", time_resolution=self.time_resolution,

@@ -8,7 +8,7 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
-from tabletennis.config import require_in_range, require_positive
+from tabletennis.config import require_in_range, require_integer, require_positive
 from tabletennis.errors import ConfigError
 
 
@@ -65,8 +65,7 @@ class DmpConfig:
     def __post_init__(self) -> None:
         require_positive("DmpConfig", alpha_z=self.alpha_z, alpha_y=self.alpha_y, beta_y=self.beta_y,
                          time_step=self.time_step)
-        if isinstance(self.n_basis, bool) or not isinstance(self.n_basis, int) or self.n_basis < 2:
-            raise ConfigError(f"DmpConfig.n_basis must be an integer >= 2, got {self.n_basis!r}")
+        require_integer("DmpConfig", "n_basis", self.n_basis, 2)
         require_in_range("DmpConfig", "basis_overlap", self.basis_overlap, 0.0, 1.0)
         if not 0.0 < self.basis_overlap < 1.0:
             raise ConfigError(

@@ -22,7 +22,8 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass, field
 
-from tabletennis.config import require_in_range, require_nonnegative, require_positive
+from tabletennis.config import (require_in_range, require_integer, require_nonnegative,
+                               require_positive)
 from tabletennis.errors import ConfigError
 from tabletennis.primitives.crkr import CrkrConfig
 from tabletennis.primitives.gating import GatingConfig
@@ -129,10 +130,7 @@ class MompConfig:
                 raise ConfigError(f"MompConfig.{name} must be one of {[m.value for m in kind]}, "
                                   f"got {getattr(self, name)!r}")
         require_in_range("MompConfig", "duration_ratio", self.duration_ratio, 0.3, 0.95)
-        if (isinstance(self.abort_after, bool) or not isinstance(self.abort_after, int)
-                or self.abort_after < 1):
-            raise ConfigError(f"MompConfig.abort_after must be an integer >= 1, got "
-                              f"{self.abort_after!r}")
+        require_integer("MompConfig", "abort_after", self.abort_after, 1)
         for name in ("retry", "retry_stroke"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"MompConfig.{name} must be true or false, got "
