@@ -37,7 +37,7 @@ from tabletennis.config import require_integer, require_nonnegative, require_pos
 from tabletennis.errors import ConfigError, TableTennisError
 from tabletennis.frames import SceneConfig
 from tabletennis.planning.clearance import ClearanceConfig, TableClearance
-from tabletennis.world.models import ArmLimits, add_arm_only, arm_limits
+from tabletennis.world.models import ArmLimits, add_arm_only, arm_joints, arm_limits
 
 
 
@@ -192,6 +192,30 @@ class HittingIK:
             raise TableTennisError("SNOPT is not available in this drake build")
         self.clearance = TableClearance(clearance or ClearanceConfig(), scene=scene)
         self._program = _Program(plant, arm.racket_frame, self)
+        self.p_WJ1, self.reach = self._reach()
+
+    def _reach(self) -> tuple[np.ndarray, float]:
+        """(J1's origin in W, the farthest the blade centre can be from it [m]): the rigid
+        distances between consecutive joints' origins (a revolute joint's child frame turns about
+        its own origin, so each next origin is fixed in the link before), then to the blade centre.
+        J1's origin is fixed in the world. For the WAM the bound is attained (1.155 m; 20000
+        random postures inside the limits came within 0.2 mm of it)."""
+        self.plant.SetPositions(self.context, np.zeros(7))
+        points = [j.frame_on_child().CalcPoseInWorld(self.context).translation()
+                  for j in arm_joints(self.plant, self.arm.wam)]
+        points.append(self.arm.racket_frame.CalcPoseInWorld(self.context).translation())
+        return points[0].copy(), float(sum(np.linalg.norm(b - a)
+                                           for a, b in zip(points, points[1:])))
+
+    def beyond_reach(self, p_WR, slack: float = 0.0) -> str:
+        """'' if the blade centre can be within `slack` of p_WR (m) for some posture, else why not
+        (`_reach`): no solve can succeed, and SNOPT takes 30 ms on average to fail such a hit
+        (112 failures of 829 recorded solves, 48 of them beyond this bound)."""
+        d = float(np.linalg.norm(np.asarray(p_WR, dtype=float) - self.p_WJ1))
+        if d - slack <= self.reach:
+            return ""
+        return (f"the blade centre would be {d - slack:.3f} m from J1's origin, beyond the arm's "
+                f"reach of {self.reach:.3f} m")
 
     # Kinematics helpers -------------------------------------------------------------------------
     def racket_pose(self, q) -> tuple[np.ndarray, np.ndarray]:
@@ -303,6 +327,9 @@ class HittingIK:
         W = self.W if weights is None else np.diag(np.asarray(weights, dtype=float))
         guess = q_com if q_guess is None else np.asarray(q_guess, dtype=float)
         guess = np.clip(guess, self.q_lo, self.q_hi)
+        far = self.beyond_reach(p)
+        if far:
+            return IKResult(False, guess, far)
         q, failure = self._program.solve(p, n, W, q_com, guess)
         if failure:
             return IKResult(False, q, failure)

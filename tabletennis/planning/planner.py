@@ -296,6 +296,11 @@ class HitPlanner:
         posture for the same ball and target). starts: at most this many IK starts (q_guess, then
         the strokes' comfort postures; all if None). ik: the IK to solve with (the planner's
         if None)."""
+        # The blade centre sits within the contact distance of p whatever the return's normal:
+        # a ball beyond that of the arm's reach is refused before its return is solved.
+        far = (ik or self.ik).beyond_reach(p, slack=self.contact_distance)
+        if far:
+            return Refusal(f"IK refused: {far}", solution)
         if solution is not None:
             sol = solution
         else:

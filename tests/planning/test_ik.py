@@ -90,6 +90,26 @@ def test_refuses_unreachable_and_too_fast(ik):
         ik.solve(np.array([np.nan, 0, 0]), n, stroke_for(p).comfort)
 
 
+def test_the_reach_bound_holds_for_every_posture_and_refuses_beyond_it_without_a_solve(ik):
+    # The bound (rigid distances between joint origins) is never exceeded and nearly attained.
+    rng = np.random.default_rng(3)
+    d = [np.linalg.norm(ik.racket_pose(rng.uniform(ik.q_lo, ik.q_hi))[0] - ik.p_WJ1)
+         for _ in range(3000)]
+    assert max(d) <= ik.reach + 1e-9
+    assert max(d) >= ik.reach - 0.02
+    # The arm stretched out (every joint at 0 but the shoulder's lift): a pose just inside is
+    # solved, one 1 cm beyond the bound is refused by the bound, before SNOPT runs.
+    q = np.array([0.0, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0])
+    p_WR, z_WR = ik.racket_pose(q)
+    u = _unit(p_WR - ik.p_WJ1)
+    inside = ik.solve(ik.p_WJ1 + (ik.reach - 0.01) * u, z_WR, q, q_guess=q)
+    assert inside.success, inside.reason
+    beyond = ik.solve(ik.p_WJ1 + (ik.reach + 0.01) * u, z_WR, q, q_guess=q)
+    assert not beyond.success and "beyond the arm's reach" in beyond.reason
+    assert np.array_equal(beyond.q, np.clip(q, ik.q_lo, ik.q_hi))   # the guess: nothing solved
+    assert ik.beyond_reach(ik.p_WJ1 + (ik.reach + 0.01) * u, slack=0.02) == ""
+
+
 def test_table_check_flags_a_blade_inside_the_table(ik):
     rng = np.random.default_rng(1)
     s = ik.scene

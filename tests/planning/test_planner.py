@@ -46,6 +46,24 @@ def test_plan_refuses_points_off_the_plane_and_impossible_returns(planner):
     assert isinstance(fast, Refusal)   # returning a 60 m/s ball asks for more than the arm has
 
 
+def test_a_ball_beyond_the_arms_reach_is_refused_before_its_return_is_solved(planner, monkeypatch):
+    import tabletennis.planning.planner as planner_module
+
+    ik = planner.ik
+    u = np.array([0.0, -0.6, -0.8])
+    # Beyond reach by 1 cm more than the contact distance: no normal brings the blade there.
+    p = ik.p_WJ1 + (ik.reach + planner.contact_distance + 0.01) * u
+    target = planner.strategy.choose(0)
+
+    def no_solve(*args, **kwargs):
+        raise AssertionError("the return was solved for a ball out of reach")
+
+    monkeypatch.setattr(planner_module, "solve_hit", no_solve)
+    refused = planner.plan_for(target, 2.0, p, np.array([0.0, 4.0, 0.0]), 0)
+    assert isinstance(refused, Refusal)
+    assert refused.reason.startswith("IK refused") and "beyond the arm's reach" in refused.reason
+
+
 def test_a_target_the_arm_cannot_play_falls_back_to_another_draw():
     from tabletennis.planning.strategy import Target
 
