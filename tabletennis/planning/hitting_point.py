@@ -80,6 +80,10 @@ class HitSolution:
         return self.racket_speed * self.n_WRacket
 
 
+#: At most this many residual evaluations of the ballistic system (`ballistic_outgoing_velocity`).
+_BALLISTIC_MAX_EVALUATIONS = 100
+
+
 def _ballistic(p0, o, t, C, g):
     return p0 + o * t - 0.5 * (C * np.linalg.norm(o) * o + np.array([0.0, 0.0, g])) * t * t
 
@@ -97,9 +101,14 @@ def ballistic_outgoing_velocity(p_WHit, p_WLand, z_net: float, y_net: float, mod
     if not (d[1] < 0 and y_net < p0[1] and p_land[1] < y_net):
         raise NoHitSolution(f"the landing point {p_land} is not beyond the net (y_net={y_net}) "
                             f"seen from the hitting point {p0}")
-    t_tab0 = float(np.linalg.norm(d)) / 6.0
+    # The start: the drag-free flight through both points (y is linear in t, so the net is passed
+    # at the fraction r of the flight time, and the net's height fixes that time in closed form);
+    # a 6 m/s straight-line time when the net's height is below that flight's reach.
+    r = (y_net - p0[1]) / d[1]
+    lift = 2.0 * (z_net - p0[2] - r * d[2]) / (g * r * (1.0 - r))
+    t_tab0 = float(np.sqrt(lift)) if lift > 0.0 else float(np.linalg.norm(d)) / 6.0
     o0 = d / t_tab0 + 0.5 * np.array([0.0, 0.0, g]) * t_tab0
-    t_net0 = t_tab0 * (y_net - p0[1]) / d[1]
+    t_net0 = t_tab0 * r
 
     def residual(u):
         o, t_net, t_tab = u[:3], u[3], u[4]
@@ -107,7 +116,23 @@ def ballistic_outgoing_velocity(p_WHit, p_WLand, z_net: float, y_net: float, mod
         pt = _ballistic(p0, o, t_tab, C, g)
         return np.array([pn[1] - y_net, pn[2] - z_net, *(pt - p_land)])
 
-    sol = root(residual, np.r_[o0, t_net0, t_tab0], method="hybr")
+    def jacobian(u):
+        # d/do of _ballistic: t I - C t^2 / 2 (|o| I + o o^T / |o|); d/dt: o - (C |o| o + g e_z) t.
+        o, t_net, t_tab = u[:3], u[3], u[4]
+        s = max(float(np.linalg.norm(o)), 1e-12)
+        D = s * np.eye(3) + np.outer(o, o) / s
+        acc = C * s * o + np.array([0.0, 0.0, g])
+        J = np.zeros((5, 5))
+        J[:2, :3] = (t_net * np.eye(3) - 0.5 * C * t_net ** 2 * D)[1:]
+        J[:2, 3] = (o - acc * t_net)[1:]
+        J[2:, :3] = t_tab * np.eye(3) - 0.5 * C * t_tab ** 2 * D
+        J[2:, 4] = o - acc * t_tab
+        return J
+
+    # From that start a solvable system takes 13-15 evaluations (76 recorded solves); one with no
+    # solution ran 150-530 before giving up: 100 bounds what a failure costs.
+    sol = root(residual, np.r_[o0, t_net0, t_tab0], jac=jacobian, method="hybr",
+               options={"maxfev": _BALLISTIC_MAX_EVALUATIONS})
     o, t_net, t_tab = sol.x[:3], float(sol.x[3]), float(sol.x[4])
     if not (sol.success and np.max(np.abs(residual(sol.x))) < 1e-6 and 0 < t_net < t_tab):
         raise NoHitSolution(f"the ballistic system has no solution for the hitting point {p0}, "

@@ -3,7 +3,7 @@ import pytest
 
 from tabletennis.frames import SceneConfig
 from tabletennis.ball.impact import surface_impact
-from tabletennis.ball.model import BallState, PlaneCrossing
+from tabletennis.ball.model import BallModel, BallState, PlaneCrossing
 from tabletennis.ball.params import ImpactLaw
 from tabletennis.errors import TableTennisError
 from tabletennis.planning.hitting_point import (NoHitSolution, ballistic_outgoing_velocity,
@@ -63,6 +63,42 @@ def test_ballistic_system_solution_satisfies_its_equations():
     assert abs(at(t_net)[1] - MODEL.scene.y_net) < 1e-6
     assert abs(at(t_net)[2] + 0.55) < 1e-6
     assert 0 < t_net < t_tab
+
+
+def test_the_ballistic_solve_starts_from_the_drag_free_flight_and_converges_in_few_steps(
+        monkeypatch):
+    import dataclasses
+
+    import scipy.optimize
+
+    import tabletennis.planning.hitting_point as hp
+
+    evaluations = []
+
+    def counted(*args, **kwargs):
+        sol = scipy.optimize.root(*args, **kwargs)
+        evaluations.append(sol.nfev)
+        return sol
+
+    monkeypatch.setattr(hp, "root", counted)
+    scene = MODEL.scene
+    z_land = scene.table_top_z + MODEL.ball.radius
+    # Without drag the start is the flight itself: t_tab from the net's height in closed form.
+    still = BallModel(dataclasses.replace(MODEL.ball, drag_coefficient=0.0), MODEL.impacts,
+                      MODEL.scene)
+    p0, land, z_net = np.array([0.2, -0.1, -0.45]), np.array([-0.4, -2.4, z_land]), -0.6
+    o, t_net, t_tab = ballistic_outgoing_velocity(p0, land, z_net, scene.y_net, still)
+    r = (scene.y_net - p0[1]) / (land[1] - p0[1])
+    g = MODEL.ball.gravity
+    t_closed = np.sqrt(2 * (z_net - p0[2] - r * (land[2] - p0[2])) / (g * r * (1 - r)))
+    assert t_tab == pytest.approx(t_closed, rel=1e-9) and t_net == pytest.approx(r * t_closed)
+    assert evaluations[-1] <= 5
+    # With drag, hits across the plane to targets across the court: a handful of evaluations.
+    evaluations.clear()
+    for p, _, target in _cases(12):
+        land = np.array([*target.p_WTarget[:2], z_land])
+        ballistic_outgoing_velocity(p, land, target.z_net, scene.y_net, MODEL)
+    assert max(evaluations) <= 25, evaluations
 
 
 def test_no_solution_is_reported():
