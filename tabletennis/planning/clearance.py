@@ -85,11 +85,16 @@ class TableClearance:
         self.plant, self.arm = plant, arm
         self._context = plant.GetMyMutableContextFromRoot(self._diagram.CreateDefaultContext())
         self._inspector = scene_graph.model_inspector()
-        self._last_pairs = None   # ((posture bytes, cap), pairs) of the posture last set (_pairs)
+        self._last_pairs = None   # ((posture bytes, cap), pairs) of the posture last set (_query)
         self._blade = g["racket_blade"]
         self._obstacles = {g["table"], g["net"]}
         self.limits = arm_limits(plant, arm.wam)
         self.reach = self._reach()
+        # proximity's quick path (`_least_distance`): every shape keeps the same margin (the
+        # defaults), and every pair the query can return is one the margins are about.
+        self._one_margin = (config.link_margin == config.blade_margin == config.self_margin
+                            and len(self._pairs(np.zeros(7), 100.0))
+                            == len(self._query(np.zeros(7), 100.0)))
 
     def _reach(self) -> np.ndarray:
         """(7,): per joint, a bound on any point of the arm's shapes' distance from that joint's
@@ -104,20 +109,27 @@ class TableClearance:
         steps = [float(np.linalg.norm(b - a)) for a, b in zip(origins, origins[1:])] + [tail]
         return np.cumsum(steps[::-1])[::-1]
 
-    def _pairs(self, q, cap: float) -> list[tuple[float, float, object, object]]:
-        """(signed distance, margin, arm shape id, other id) of each arm shape within `cap` of
-        the table or the net, and of the blade within cap of a link (the links among themselves
-        are filtered by the model file, the blade from link 7 here)."""
+    def _query(self, q, cap: float) -> list:
+        """SceneGraph's signed-distance pairs within `cap` at posture q (the links among themselves
+        are filtered by the model file, the blade from link 7 here), memoised for the posture last
+        set: the same posture again (an arm at rest) reuses its context and its pairs."""
         q = np.asarray(q, dtype=float)
         key = (q.tobytes(), cap)
         if self._last_pairs is not None and self._last_pairs[0] == key:
-            return self._last_pairs[1]   # the same posture again (an arm at rest): its context too
+            return self._last_pairs[1]
         self._set(q)
         query = self.plant.get_geometry_query_input_port().Eval(self._context)
+        raw = query.ComputeSignedDistancePairwiseClosestPoints(cap)
+        self._last_pairs = (key, raw)
+        return raw
+
+    def _pairs(self, q, cap: float) -> list[tuple[float, float, object, object]]:
+        """(signed distance, margin, arm shape id, other id) of each arm shape within `cap` of
+        the table or the net, and of the blade within cap of a link."""
         c = self.config
         obstacles, blade = self._obstacles, self._blade
         out = []
-        for pair in query.ComputeSignedDistancePairwiseClosestPoints(cap):
+        for pair in self._query(q, cap):
             a, b = pair.id_A, pair.id_B
             if a in obstacles:
                 out.append((pair.distance, c.blade_margin if b == blade else c.link_margin, b, a))
@@ -125,8 +137,13 @@ class TableClearance:
                 out.append((pair.distance, c.blade_margin if a == blade else c.link_margin, a, b))
             elif a == blade or b == blade:
                 out.append((pair.distance, c.self_margin, blade, b if a == blade else a))
-        self._last_pairs = (key, out)
         return out
+
+    def _least_distance(self, q, cap: float) -> float:
+        """min over the pairs within cap of their signed distance; inf if none. Every pair the
+        query returns is one the margins are about (the filters leave no other), so no pair needs
+        naming: each named pair costs ~12 us of Python against ~1 us for its distance alone."""
+        return min((pair.distance for pair in self._query(q, cap)), default=np.inf)
 
     def _set(self, q) -> None:
         """Sets the posture of this object's context (every setter goes through here, so that the
@@ -148,7 +165,12 @@ class TableClearance:
         """min over the arm's shapes of (signed distance to the table or net, or the blade's to a
         link, - its margin) [m], `cap` if none is within cap: < 0 is a violation (as is the blade
         under the table: minus its depth there)."""
-        f = min((d - m for d, m, _, _ in self._pairs(q, self.config.cap)), default=self.config.cap)
+        c = self.config
+        if self._one_margin:   # the defaults: every shape keeps the same margin
+            d = self._least_distance(q, c.cap)
+            f = c.cap if d == np.inf else d - c.link_margin
+        else:
+            f = min((d - m for d, m, _, _ in self._pairs(q, c.cap)), default=c.cap)
         under = self._under()
         return min(f, -under) if under > 0.0 else f
 
@@ -156,7 +178,7 @@ class TableClearance:
         """The least signed distance of an arm shape to the table or the net, or of the blade to a
         link [m]; inf if none is within `within` (`cap` if None: a smaller one is quicker)."""
         cap = self.config.cap if within is None else within
-        return min((d for d, _, _, _ in self._pairs(q, cap)), default=np.inf)
+        return self._least_distance(q, cap)
 
     def violation(self, q) -> str:
         """'' if every arm shape keeps its margin from the table and the net, and the blade from

@@ -137,3 +137,22 @@ def test_a_posture_asked_for_again_after_another_is_measured_again():
     ZERO.lift(READY, 0.1)
     assert "under the table" in ZERO.violation(under)
     assert ZERO.distance(READY) == fresh.distance(READY)
+
+
+def test_the_quick_least_distance_is_the_named_pairs_own_over_random_postures():
+    # With one margin for every shape proximity and distance skip naming the pairs; they must be
+    # what the per-pair path gives (margins that differ take that path).
+    quick = TableClearance(ClearanceConfig(), scene=SCENE)
+    named = TableClearance(ClearanceConfig(), scene=SCENE)
+    named._one_margin = False
+    assert quick._one_margin
+    assert not TableClearance(ClearanceConfig(blade_margin=0.02), scene=SCENE)._one_margin
+    rng = np.random.default_rng(5)
+    near = 0
+    for _ in range(200):
+        q = rng.uniform(quick.limits.q_lo, quick.limits.q_hi)
+        assert quick.proximity(q) == named.proximity(q)
+        assert quick.distance(q, within=0.05) == min(
+            (d for d, _, _, _ in named._pairs(q, 0.05)), default=np.inf)
+        near += quick.proximity(q) < quick.config.cap
+    assert near > 50   # most postures have something within the cap: the test compares numbers
