@@ -247,6 +247,7 @@ planner:
     prediction_dropout: 0.1
     readapt_period: 0.05
     readapt_position: 0.02
+    readapt_attempts: 1
     feasibility:
       samples: 41
       speed_fraction: 0.95

@@ -82,6 +82,10 @@ class StageMachineConfig:
     readapt_period, readapt_position: while preparing, the backswing is turned towards the latest
         prediction's hit again at most this often [s], when the predicted hitting point moved by
         more than this [m] (0 period: only at the first prediction, the thesis's preparation).
+    readapt_attempts: the strategy draws a re-aim tries (the hitting stage's own plan, made when
+        it starts, tries them all). A re-aim that fails keeps the backswing; for a ball out of
+        reach each failing draw spent up to five cold IK solves, and re-aims on the filter's
+        moving prediction every 50 ms made one refused serve plan for 4 s (biomimetic serve 17).
     cruise_ramp: a hitting quintic (the biomimetic hitting stage, the adaptive approach and
         stroke) that runs a joint past its speed limit gets, for that joint, a ramp over this
         share of the span at either end and a cruise between (quintic.with_cruise: its peak speed
@@ -131,6 +135,7 @@ class StageMachineConfig:
     prediction_dropout: float = 0.1
     readapt_period: float = 0.05
     readapt_position: float = 0.02
+    readapt_attempts: int = 1
     feasibility: FeasibilityConfig = field(default_factory=FeasibilityConfig)
     safety_margin: float = 0.005
     safety_lookahead: float = 0.03
@@ -154,6 +159,7 @@ class StageMachineConfig:
                          replan_position=self.replan_position, replan_time=self.replan_time,
                          replan_velocity=self.replan_velocity)
         require_integer("StageMachineConfig", "replan_attempts", self.replan_attempts, 0)
+        require_integer("StageMachineConfig", "readapt_attempts", self.readapt_attempts, 1)
         if not 0.0 <= self.cruise_ramp < 0.5:
             raise ConfigError(f"StageMachineConfig.cruise_ramp must lie in [0, 0.5), got "
                               f"{self.cruise_ramp!r}")

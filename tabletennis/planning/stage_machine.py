@@ -361,8 +361,9 @@ class StageMachine(LeafSystem):
             return plan
         t_hit, p_hit, v_hit = prediction
         stroke = stroke_for(p_hit, prefer=plan.stroke)
-        early = self.planner.plan(t_hit, p_hit, v_hit, plan.ball_index, q_last,
-                                  stroke=stroke.kind)
+        early = first_acceptable(self.planner.candidates(
+            t_hit, p_hit, v_hit, plan.ball_index, q_last, stroke=stroke.kind,
+            attempts=c.readapt_attempts))
         if not isinstance(early, PlannedHit):
             return replace(plan, adapted=(t, prediction, q_last))
         backswing = self._backswing(stroke, early)

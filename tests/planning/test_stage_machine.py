@@ -353,6 +353,28 @@ def test_the_backswing_from_the_hit_is_reaimed_as_the_prediction_moves():
     assert sm.plan(ctx).segment.t0 == pytest.approx(0.86)
 
 
+@pytest.mark.parametrize("attempts", [1, 3])
+def test_a_reaim_of_the_backswing_tries_only_readapt_attempts_draws(attempts):
+    """The re-aim while preparing asks the planner for StageMachineConfig.readapt_attempts draws
+    (the hitting stage's own plan asks for them all)."""
+    class Counting(StubPlanner):
+        def candidates(self, *args, attempts=None, **kwargs):
+            self.asked.append(attempts)
+            return super().candidates(*args, attempts=attempts, **kwargs)
+
+    planner = Counting()
+    planner.asked = []
+    sm, ctx = _machine(planner, backswing="hit", readapt_attempts=attempts)
+    _predict(sm, ctx, 1.5)
+    assert _tick(sm, ctx, 0.8) is Stage.PREPARATION
+    asked = len(planner.asked)
+    sm.p_WHit_input.FixValue(ctx, P_HIT + np.array([0.05, 0.0, 0.0]))
+    _tick(sm, ctx, 0.86)                        # the re-aim
+    assert planner.asked[asked:] == [attempts]
+    with pytest.raises(ConfigError, match="readapt_attempts"):
+        StageMachineConfig(readapt_attempts=0)
+
+
 def test_a_failed_replan_keeps_the_plan_and_is_not_retried_for_the_same_prediction():
     class Flaky(StubPlanner):
         def plan(self, t_hit, p_WHit, v_WHit, ball_index, q_guess=None, stroke=None):
