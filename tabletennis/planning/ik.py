@@ -17,10 +17,11 @@ of the racket centre's translational Jacobian (Eq. 2.7's weighting, with each jo
 units of its limit: W_v = W diag(1 / v_max^2)): the racket velocity with the smallest weighted joint
 speed. If that exceeds a joint's speed limit, the same least-weighted-speed problem is solved as a QP
 with the limits as bounds (the 4-D null space of the 3 x 7 Jacobian often has room). A solution is
-refused (IKResult.success False, with the reason) when SNOPT fails, a constraint is violated beyond
-its tolerance, a joint speed exceeds its limit, or a link's or the blade's shape comes within its
-margin of the table, or the blade within its margin of a link (planning/clearance.py): the planner
-never executes it.
+refused (IKResult.success False, with the reason) when the hitting point lies beyond the arm's reach
+(`HittingIK.beyond_reach`, before any solve), SNOPT fails, a constraint is violated beyond its
+tolerance, a joint speed exceeds its limit, or a link's or the blade's shape comes within its margin
+of the table, or the blade within its margin of a link (planning/clearance.py): the planner never
+executes it.
 """
 
 from __future__ import annotations
