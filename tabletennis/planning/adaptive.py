@@ -106,7 +106,9 @@ class AdaptiveStageMachine(StageMachine):
             inside = (path is not None
                       and path.path.t_start <= hit.t_hit <= path.path.t_end)
             if (path is not None and key != plan.failed_replan and hit.t_hit - t > c.replan_cutoff
+                    and t - plan.t_searched >= self.adaptive.replan_share * (hit.t_hit - t) - 1e-9
                     and (not inside or self._moved(path, hit))):
+                plan = replace(plan, t_searched=t)
                 # The same hitting time while the path still holds it, else a fresh search.
                 shape = len(plan.segment.parts) if isinstance(plan.segment, Segments) else None
                 best = self.choose(t, q, qd, qdd, path, hit.ball_index,

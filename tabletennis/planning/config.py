@@ -202,6 +202,12 @@ class AdaptiveConfig:
     miss_tolerance: when a re-plan near the planned hitting time fails and the ball predicted then
         is this far from the planned hitting point, the whole path is searched again (the blade's
         sweet spot is a few cm; the racket-ball offset goal is 3 cm).
+    replan_share: a stroke under way is re-planned at most once every this share of the time left
+        to its hit (and at most once a camera frame): a hit 2 s ahead every 0.2 s, one 0.3 s ahead
+        every frame. Far from the hit the prediction still moves by centimetres a frame; a slow
+        lob (serve 6 of the default scenario, hit 2.4 s after the first prediction) was searched
+        98 times, 23-27 s of planning for one serve. 0: on every moved prediction (the earlier
+        rule).
     target_attempts: the strategy's draws the first search of a ball tries, a target already tried
         skipped, before the ball is refused (8; PlannerConfig.target_attempts, 3, is the
         biomimetic's). Some low balls can be returned to only a few of the 18 targets and net
@@ -223,12 +229,13 @@ class AdaptiveConfig:
     min_approach: float = 0.1
     retry_period: float = 0.1
     miss_tolerance: float = 0.02
+    replan_share: float = 0.1
     target_attempts: int = 8
 
     def __post_init__(self) -> None:
         require_integer("AdaptiveConfig", "target_attempts", self.target_attempts, 1)
         require_nonnegative("AdaptiveConfig", end_clearance=self.end_clearance,
-                            z_below_end=self.z_below_end)
+                            z_below_end=self.z_below_end, replan_share=self.replan_share)
         require_positive("AdaptiveConfig", min_stroke=self.min_stroke, min_lead=self.min_lead,
                          coarse_step=self.coarse_step, fine_step=self.fine_step,
                          z_clearance=self.z_clearance, stroke_duration=self.stroke_duration,

@@ -41,6 +41,7 @@ class Plan:
     direct: bool = False             # the hitting quintic runs from where the arm was to the hit
     failed_direct: tuple | None = None   # the prediction a direct hit was last searched for in vain
     searched: np.ndarray | None = None   # p_WHit of a re-plan's last failed full search
+    t_searched: float = -np.inf      # the adaptive player's last re-plan (AdaptiveConfig.replan_share)
 
     def __deepcopy__(self, memo) -> "Plan":
         # Drake clones abstract state (by deepcopy for Python values) before every unrestricted
