@@ -276,6 +276,7 @@ planner:
     min_approach: 0.1
     retry_period: 0.1
     miss_tolerance: 0.02
+    replan_share: 0.1
     target_attempts: 8
   target_attempts: 8
 controller:
