@@ -18,9 +18,10 @@ time online. This player does so by search:
   * the cost of a candidate is the largest share of a limit its quintic uses (planning/limits.py:
     speed, torque against the motors' envelope, positions; the racket and links kept clear of the
     table); the feasible candidate of least cost is refined at `fine_step` around it;
-  * while the ball flies, each new prediction re-plans the same hitting time (and its neighbours
-    if that fails), up to `replan_cutoff` before the impact; after the hit the arm follows through
-    and comes to rest, time-scaled, then returns to its waiting posture.
+  * while the ball flies, a new prediction that moved re-plans the same hitting time (and its
+    neighbours if that fails), at most once every `replan_share` of the time left to the hit, up
+    to `replan_cutoff` before the impact; after the hit the arm follows through and comes to rest,
+    time-scaled, then returns to its waiting posture.
 
 Stages: AWAITING until a plan exists, HITTING from then until the planned impact (the approach and the
 stroke are one quintic), FINISHING, AWAITING. A ball for which no candidate is feasible is refused with
