@@ -53,6 +53,15 @@ class _Choice:
     reason: str
 
 
+def miss_distance(path, hit: PlannedHit) -> float:
+    """How far [m] the predicted path passes from the hit's hitting point at its hitting time
+    (inf if the path does not reach that time, or there is none)."""
+    if path is None or not path.path.t_start <= hit.t_hit <= path.path.t_end:
+        return math.inf
+    p, _ = path.path.sample([hit.t_hit])
+    return float(np.linalg.norm(p[0] - hit.p_WHit))
+
+
 class AdaptiveStageMachine(StageMachine):
     """The adaptive player's stages (module docstring)."""
 
@@ -115,7 +124,7 @@ class AdaptiveStageMachine(StageMachine):
                 best = self.choose(t, q, qd, qdd, path, hit.ball_index,
                                    like=hit if inside else None, shape=shape)
                 if (best.hit is None and inside
-                        and self._miss(path, hit) > self.adaptive.miss_tolerance):
+                        and miss_distance(path, hit) > self.adaptive.miss_tolerance):
                     # Near its old time the ball cannot be met any more, and the old plan would
                     # miss it: search the whole path again.
                     best = self.choose(t, q, qd, qdd, path, hit.ball_index)
@@ -128,12 +137,6 @@ class AdaptiveStageMachine(StageMachine):
         if stage is Stage.FINISHING and t >= plan.segment.t1 - 1e-9:
             return Stage.AWAITING, self._to_rest(t, replace(plan, hit=None), "")
         return stage, plan
-
-    def _miss(self, path, hit: PlannedHit) -> float:
-        """How far the predicted ball at the plan's hitting time is from the plan's hitting point
-        [m]."""
-        p, _ = path.path.sample([hit.t_hit])
-        return float(np.linalg.norm(p[0] - hit.p_WHit))
 
     def _moved(self, path, hit: PlannedHit) -> bool:
         """Whether the prediction of the ball at the planned hitting time moved from the plan's by

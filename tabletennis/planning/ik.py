@@ -37,7 +37,7 @@ from pydrake.solvers import MathematicalProgram, SnoptSolver, Solve
 from tabletennis.config import require_integer, require_nonnegative, require_positive
 from tabletennis.errors import ConfigError, TableTennisError
 from tabletennis.frames import SceneConfig
-from tabletennis.planning.clearance import ClearanceConfig, TableClearance
+from tabletennis.planning.clearance import BLADE_RADIUS, ClearanceConfig, TableClearance
 from tabletennis.world.models import ArmLimits, add_arm_only, arm_joints, arm_limits
 
 
@@ -196,17 +196,15 @@ class HittingIK:
         self.p_WJ1, self.reach = self._reach()
 
     def _reach(self) -> tuple[np.ndarray, float]:
-        """(J1's origin in W, the farthest the blade centre can be from it [m]): the rigid
-        distances between consecutive joints' origins (a revolute joint's child frame turns about
-        its own origin, so each next origin is fixed in the link before), then to the blade centre.
-        J1's origin is fixed in the world. For the WAM the bound is attained (1.155 m; 20000
-        random postures inside the limits came within 0.2 mm of it)."""
+        """(J1's origin in W, the farthest the blade centre can be from it [m]): the clearance's
+        bound on any point of the arm from J1's axis (TableClearance.reach: the rigid distances
+        between the joints' origins, then to the blade's rim) less the blade's radius. J1's origin
+        is fixed in the world. For the WAM the bound is attained (1.155 m; 20000 random postures
+        inside the limits came within 0.2 mm of it)."""
         self.plant.SetPositions(self.context, np.zeros(7))
-        points = [j.frame_on_child().CalcPoseInWorld(self.context).translation()
-                  for j in arm_joints(self.plant, self.arm.wam)]
-        points.append(self.arm.racket_frame.CalcPoseInWorld(self.context).translation())
-        return points[0].copy(), float(sum(np.linalg.norm(b - a)
-                                           for a, b in zip(points, points[1:])))
+        j1 = arm_joints(self.plant, self.arm.wam)[0]
+        return (j1.frame_on_child().CalcPoseInWorld(self.context).translation().copy(),
+                float(self.clearance.reach[0]) - BLADE_RADIUS)
 
     def beyond_reach(self, p_WR, slack: float = 0.0) -> str:
         """'' if the blade centre can be within `slack` of p_WR (m) for some posture, else why not

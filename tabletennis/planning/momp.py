@@ -61,6 +61,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector
 
 from tabletennis.errors import ConfigError
+from tabletennis.planning.adaptive import miss_distance
 from tabletennis.planning.config import AdaptiveConfig, StageMachineConfig
 from tabletennis.planning.momp_meta import MetaParameterChooser, TrialRecord
 from tabletennis.planning.planner import PlannedHit, Refusal
@@ -354,7 +355,7 @@ class MompStageMachine(StageMachine):
         if (new.failed_replan is None or new.t_replanned != t or not m.retry_stroke
                 or m.abort_distance <= 0.0 or not self.chooser.uses_path):
             return stage, new
-        miss = self.chooser.miss_distance(inputs.path, new.hit)
+        miss = miss_distance(inputs.path, new.hit)
         new = replace(new, doomed=new.doomed + 1 if miss > m.abort_distance else 0)
         if new.doomed < m.abort_after:
             return stage, new

@@ -25,7 +25,6 @@ the learner needs after the trial), or a Refusal saying why the ball is let go.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,15 +121,6 @@ class MetaParameterChooser:
                               hit.qd_hit, hit.v_WRacket, hit.n_WRacket, hit.v_WOut, hit.target,
                               hit.stroke, hit.ball_index)
         return first_acceptable(self.planner.candidates(t_hit, p, v, hit.ball_index, hit.q_hit))
-
-    @staticmethod
-    def miss_distance(path, hit: PlannedHit) -> float:
-        """How far [m] the predicted path passes from the hit's hitting point at its hitting time
-        (inf if the path does not reach that time, or there is none)."""
-        if path is None or not path.path.t_start <= hit.t_hit <= path.path.t_end:
-            return math.inf
-        p, _ = path.path.sample([hit.t_hit])
-        return float(np.linalg.norm(p[0] - hit.p_WHit))
 
     def moved(self, prediction, path, hit: PlannedHit, trial: TrialRecord,
               thresholds: StageMachineConfig) -> bool:
