@@ -42,6 +42,7 @@ Parameter: first_ball_index (numeric): the strategy's draw index of the first ba
 from __future__ import annotations
 
 import itertools
+import operator
 from dataclasses import replace
 
 import numpy as np
@@ -59,7 +60,6 @@ from tabletennis.planning.safety import safety_stop
 from tabletennis.planning.stages import Plan, Stage, moved, state_at
 from tabletennis.planning.strokes import STROKES, WAITING_POSTURES, stroke_for
 from tabletennis.quintic import Segment, min_peak_final_acceleration, speed_shapes
-
 
 _EPS = 1e-9   # s: comparisons of times tolerate rounding (1.5 - 1.15 > 0.35 in floats)
 _NEW_T_HIT = 0.05   # s: a prediction whose hitting time moved more is searched afresh
@@ -87,6 +87,7 @@ class StageMachine(LeafSystem):
         self.limits = planner.limits
         #: The run-up room a failing hit is planned again with (HitPlanner.runway_plan), or None.
         self.runway = config.hitting_duration_max if config.runway_from_hitting_stage else None
+        self._last_hitting = None   # (arguments, segment) of the last _hitting_segment
         self.feasibility = Feasibility(config.feasibility, planner.limits,
                                        scene=planner.model.scene)
         # The planner's own table check when it has one (HitPlanner's IK), else the defaults'.
@@ -178,9 +179,8 @@ class StageMachine(LeafSystem):
     def _update(self, context, state) -> None:
         t = context.get_time()
         stage, plan = self.stage(context), self.plan(context)
-        valid = self.valid_input.HasValue(context) and self.valid_input.Eval(context)[0] > 0.5
         prediction = None
-        if valid:
+        if self.valid_input.HasValue(context) and self.valid_input.Eval(context)[0] > 0.5:
             prediction = (float(self.t_hit_input.Eval(context)[0]),
                           np.array(self.p_WHit_input.Eval(context)),
                           np.array(self.v_WHit_input.Eval(context)))
@@ -401,8 +401,7 @@ class StageMachine(LeafSystem):
 
     def _can_stop(self, hit: PlannedHit) -> str:
         """'' if the arm can come to rest after the hit inside its limits and clear of the table
-        (`_follow_through`), else why. (Hits with a second of travel left on every joint were once
-        not checked: that skipped the table too.)"""
+        (`_follow_through`), else why."""
         why = self._follow_through(hit.t_hit, hit.q_hit, hit.qd_hit)[1]
         return f"the follow-through: {why}" if why else ""
 
@@ -435,9 +434,7 @@ class StageMachine(LeafSystem):
         (StageMachineConfig.direct_when_late: the backswing cannot be reached before the hitting
         stage would start), else the plan, with plan.failed_direct the prediction searched for.
         It is searched again once the ball is predicted more than miss_tolerance from there (or
-        50 ms sooner or later): a full candidate search takes ~0.2 s when every draw fails, and
-        repeated on each 60 Hz frame it made a refused serve take 10-12 s (biomimetic serves 469,
-        926 of seed 0 with a 2 m wide window)."""
+        50 ms sooner or later): repeated each frame, failing searches made a serve take 10-12 s."""
         t_hit, p_hit, v_hit = prediction
         f = plan.failed_direct
         if f is not None and abs(t_hit - f[0]) <= _NEW_T_HIT and (
@@ -458,12 +455,18 @@ class StageMachine(LeafSystem):
     def _hitting_segment(self, t: float, t_start: float, q, qd, qdd, hit: PlannedHit,
                          direct: bool = False) -> Segment:
         """The hitting quintic from the desired state at t to the hit: ending at t_start + the
-        hitting stage's duration (t_hp clamped, thesis), or at the hit itself when direct."""
+        hitting stage's duration (t_hp clamped, thesis), or at the hit itself when direct. The last
+        one is kept: the hit a search accepts is built again from the same objects at once."""
+        key = (t, t_start, direct, q, qd, qdd, hit)
+        last = self._last_hitting
+        if last and last[0][:3] == key[:3] and all(map(operator.is_, last[0][3:], key[3:])):
+            return last[1]
         t_end = (hit.t_hit if direct else
                  t_start + self.config.hitting_duration(hit.t_hit - t_start))
-        T = t_end - t
-        a_f = min_peak_final_acceleration(T, q, qd, hit.q_hit, hit.qd_hit, a_i=qdd)
-        return self.shapes(Segment.make(t, t_end, q, qd, qdd, hit.q_hit, hit.qd_hit, a_f))[-1]
+        a_f = min_peak_final_acceleration(t_end - t, q, qd, hit.q_hit, hit.qd_hit, a_i=qdd)
+        seg = self.shapes(Segment.make(t, t_end, q, qd, qdd, hit.q_hit, hit.qd_hit, a_f))[-1]
+        self._last_hitting = (key, seg)
+        return seg
 
     def shapes(self, seg: Segment) -> list:
         """The quintic, and with a cruise if it runs a joint too fast (quintic.speed_shapes)."""
@@ -481,16 +484,14 @@ class StageMachine(LeafSystem):
         return f"the hitting trajectory: {why}" if why else ""
 
     def _fit_rest(self, t0: float, q, qd, qdd, goal, nominal: float) -> tuple[Segment, str]:
-        """The quickest feasible quintic from (q, qd, qdd) at t0 to `goal` at rest, no quicker than
-        `nominal` (planning/limits.py); (segment, '') or (the longest tried, why it fails)."""
+        """planning/rest.fit_rest (to `goal` at rest, no quicker than `nominal`) in the limits."""
         return fit_rest(self.feasibility, t0, q, qd, qdd, goal, nominal)
 
     def _to_rest(self, t: float, plan: Plan, reason: str) -> Plan:
         """Back to the waiting posture from the desired state at t. If no way there fits the limits
         and the motion under way ends at rest (a backswing), that motion is kept: it was checked
         whole before it ran, and from its end the awaiting stage sets off for the waiting posture
-        (serve 13 of the biomimetic topspin run, refused mid-backswing with J6 0.04 rad from its
-        limit at 1.6 rad/s, could stop in no other way: J3 had run at 1.14x its speed limit)."""
+        (a backswing refused with J6 near its limit at speed can stop in no other way)."""
         q, qd, qdd = plan.segment.at(t)
         ends_at_rest = t < plan.segment.t1 and np.allclose(plan.segment.end()[1], 0.0, atol=1e-9)
         seg = self._rest_motion(t, q, qd, qdd, self.rest, self.config.return_duration,
