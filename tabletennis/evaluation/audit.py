@@ -4,8 +4,8 @@ arm's limits force from one that is ours to fix.
 For the serve's true flight (the world's ball model, the spin it was launched with), every candidate
 hitting point after its bounce on the robot's half, AuditConfig.step apart, inside a region larger than
 any player's (`y_range`, above the table by `z_clearance` or past its end by `end_clearance`, down to
-`z_below_end` under its top there), is tried against every target of the strategy's set at its middle
-net height:
+`z_below_end` under its top there), is tried, the latest first, against every target of the strategy's
+set at its middle net height:
 
   1. the return's outgoing velocity (the hitting-point solve, planning/hitting_point.py);
   2. the hitting posture: the comfort-posture IK from every stroke's comfort posture and the waiting
@@ -21,8 +21,8 @@ Joints are bounded independently and the path between is not collision-checked, 
 reachable may still be out of reach; one found unreachable is out of reach of every motion (up to the
 candidates' spacing). `audit_serve` returns {"reachable": bool, "binding": what stopped the best
 candidate ("no bounce on the robot's half", "outside the region", "no return", "IK / workspace",
-"table", "joint speed at the hit", "time: Jn"), "candidates": n, "slack_s": the best candidate's
-margin (time available - needed)}.
+"table", "joint speed at the hit", "time: Jn"), "candidates": n, "slack_s": the margin (time
+available - needed) of the latest reachable candidate, else of the best}.
 """
 
 from __future__ import annotations
@@ -132,7 +132,9 @@ def audit_serve(serve, planner: HitPlanner, waiting_posture, config: AuditConfig
     z_lo = np.where(beyond, top - config.z_below_end, top + config.z_clearance)
     keep = ((config.y_range[0] <= p[:, 1]) & (p[:, 1] <= config.y_range[1])
             & (p[:, 2] >= z_lo) & (v[:, 1] > 0.0))
-    times, p, v = times[keep], p[keep], v[keep]
+    # Latest first: the most time to get there (a reachable serve is found in fewer solves: 1688
+    # against 2867 over serves 1-60 of the default scenario; the verdict is the same either way).
+    times, p, v = times[keep][::-1], p[keep][::-1], v[keep][::-1]
     out["candidates"] = int(times.size)
     if times.size == 0:
         out["binding"] = "outside the region"
