@@ -12,7 +12,9 @@ n_rd (Eq. 2.2) and racket velocity (Eq. 2.3). Pure numpy / scipy.
    with the full reference ball model (BallModel: drag by RK4, no approximation), residual = (landing
    x, landing y, height at the net's plane) - wanted, until within `HitConfig.tolerance`; then one
    validating flight with the table and net as surfaces checks that the ball clears the net and that
-   its first impact is the table at the target.
+   its first impact is the table at the target. It is skipped when the shooting's own last flight
+   shows that neither surface can touch the ball before it lands (`_surfaces_cannot_matter`): the
+   ball hit above the table's contact height and over the net by more than its radius.
 3. n_rd = (o - i) / |o - i| and the racket speed along n_rd from Eq. 2.3 (`racket_speed_for_rebound`
    with e_R of ImpactConfig.racket): v_WRacket = speed n_rd. With the thesis's racket law (tangential
    factor 1) this racket velocity turns i into o exactly.
@@ -141,22 +143,46 @@ def ballistic_outgoing_velocity(p_WHit, p_WLand, z_net: float, y_net: float, mod
 
 
 def _shoot(model: BallModel, p0, o, y_net: float, z_land: float, t_max: float):
-    """(landing centre, z at the net's plane) of the full model's drag flight, no surfaces."""
+    """(landing centre, the crossing of the net's plane) of the full model's drag flight, no
+    surfaces."""
     res = model.simulate(BallState.make(0.0, p0, o), t_max, surfaces=(),
                          planes=(PlaneCrossing("net", 1, y_net), PlaneCrossing("land", 2, z_land)),
                          stop_on=("land",))
     net = [c for c in res.crossings if c.name == "net"]
     if res.stopped_by != "land" or not net:
         return None
-    return res.final.p, float(net[0].p[2])
+    return res.final.p, net[0]
+
+
+def _surfaces_cannot_matter(model: BallModel, p0, net_crossing) -> bool:
+    """Whether the table and the net cannot touch the shooting's flight (no surfaces, no spin)
+    before it lands, so that its landing is the first impact: the validating flight would add
+    nothing. It starts with the ball's centre above the table's contact height, and the height of a
+    spin-free flight has no interior minimum (where v_z = 0, z'' = -g), so it stays above until it
+    comes down at the landing; and it crosses the net's plane above the net's top by more than the
+    ball's radius, plus what its descent and its acceleration (gravity and drag) can take away
+    over the net's thickness and a radius either side, plus 1 mm."""
+    scene, ball = model.scene, model.ball
+    if p0[2] <= scene.table_top_z + ball.radius:
+        return False
+    v = net_crossing.v
+    vy = abs(float(v[1]))
+    if vy < 1e-3:
+        return False
+    half = 0.5 * scene.net_thickness + ball.radius
+    dt = half / vy
+    accel = ball.gravity + ball.drag_C * float(v @ v)
+    drop = abs(float(v[2])) * dt + 0.5 * accel * dt * dt
+    return float(net_crossing.p[2]) - drop - ball.radius > scene.net_top_z + 1e-3
 
 
 def refine_by_shooting(p_WHit, o0, target: Target, model: BallModel,
-                       config: HitConfig | None = None, jacobian: np.ndarray | None = None
-                       ) -> tuple[np.ndarray, int, np.ndarray]:
+                       config: HitConfig | None = None, jacobian: np.ndarray | None = None,
+                       flights: dict | None = None) -> tuple[np.ndarray, int, np.ndarray]:
     """(o, iterations, the last Jacobian): o such that the full model's flight lands at the target
     and crosses the net at z_net. jacobian: a start for Broyden's updates (a previous solve's), else
-    forward differences at o0."""
+    forward differences at o0. flights: if given, filled with each flown o's (landing centre, net
+    crossing), keyed by o.tobytes()."""
     config = config or HitConfig()
     scene = model.scene
     p0 = np.asarray(p_WHit, dtype=float)
@@ -167,8 +193,10 @@ def refine_by_shooting(p_WHit, o0, target: Target, model: BallModel,
         shot = _shoot(model, p0, o, scene.y_net, z_land, config.max_flight)
         if shot is None:
             return None
-        p_land, z_net = shot
-        return np.array([p_land[0], p_land[1], z_net]) - wanted
+        if flights is not None:
+            flights[o.tobytes()] = shot
+        p_land, net = shot
+        return np.array([p_land[0], p_land[1], float(net.p[2])]) - wanted
 
     o = np.asarray(o0, dtype=float).copy()
     try:
@@ -213,29 +241,37 @@ def solve_hit(p_WHit, v_WHit, target: Target, model: BallModel,
                        scene.table_top_z + model.ball.radius])
     if model.max_step != config.flight_step:
         model = model.variant(max_step=config.flight_step)
-    shot = None
+    shot, flights = None, {}
     if warm is not None and warm.jacobian is not None:
         try:
-            shot = refine_by_shooting(p0, warm.v_WOut, target, model, config, warm.jacobian)
+            shot = refine_by_shooting(p0, warm.v_WOut, target, model, config, warm.jacobian,
+                                      flights)
         except NoHitSolution:
             shot = None
     if shot is None:
         o0, _, _ = ballistic_outgoing_velocity(p0, p_land, target.z_net, scene.y_net, model)
-        shot = refine_by_shooting(p0, o0, target, model, config)
+        shot = refine_by_shooting(p0, o0, target, model, config, flights=flights)
     o, iterations, jacobian = shot
-    # Validate with the real surfaces: clears the net, first impact the table at the target.
-    res = model.simulate(BallState.make(0.0, p0, o), config.max_flight, surfaces=("table", "net"),
-                         planes=(PlaneCrossing("net", 1, scene.y_net),), max_impacts=1)
-    if not res.impacts or res.impacts[0].surface != "table":
-        raise NoHitSolution(f"the return flight from {p0} with o={o} meets "
-                            f"{res.impacts[0].surface if res.impacts else 'nothing'} first")
-    hit = res.impacts[0]
-    if not scene.on_opponent_half(hit.p):
-        raise NoHitSolution(f"the return lands at {hit.p}, off the opponent's court")
-    z_net_flown = float(res.crossings[0].p[2]) if res.crossings else float("nan")
+    flown = flights.get(o.tobytes())
+    if (flown is not None and _surfaces_cannot_matter(model, p0, flown[1])
+            and scene.on_opponent_half(flown[0])):
+        # The validating flight would be this flight up to its first impact, the landing.
+        p_WLand, z_net_flown = flown[0], float(flown[1].p[2])
+    else:
+        # Validate with the real surfaces: clears the net, first impact the table at the target.
+        res = model.simulate(BallState.make(0.0, p0, o), config.max_flight,
+                             surfaces=("table", "net"),
+                             planes=(PlaneCrossing("net", 1, scene.y_net),), max_impacts=1)
+        if not res.impacts or res.impacts[0].surface != "table":
+            raise NoHitSolution(f"the return flight from {p0} with o={o} meets "
+                                f"{res.impacts[0].surface if res.impacts else 'nothing'} first")
+        p_WLand = res.impacts[0].p
+        if not scene.on_opponent_half(p_WLand):
+            raise NoHitSolution(f"the return lands at {p_WLand}, off the opponent's court")
+        z_net_flown = float(res.crossings[0].p[2]) if res.crossings else float("nan")
     n, speed = racket_for_rebound(v_WHit, o, model.impacts.racket.normal_restitution)
     return HitSolution(
         p_WHit=p0.copy(), v_WHit=np.asarray(v_WHit, dtype=float).copy(), v_WOut=o, n_WRacket=n,
-        racket_speed=speed, p_WLand=hit.p.copy(), z_net_flown=z_net_flown,
-        landing_error=float(np.linalg.norm(hit.p[:2] - target.p_WTarget[:2])),
+        racket_speed=speed, p_WLand=np.array(p_WLand, dtype=float), z_net_flown=z_net_flown,
+        landing_error=float(np.linalg.norm(p_WLand[:2] - target.p_WTarget[:2])),
         net_error=abs(z_net_flown - target.z_net), iterations=iterations, jacobian=jacobian)

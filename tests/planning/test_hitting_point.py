@@ -3,9 +3,10 @@ import pytest
 
 from tabletennis.frames import SceneConfig
 from tabletennis.ball.impact import surface_impact
-from tabletennis.ball.model import BallModel, BallState, PlaneCrossing
+from tabletennis.ball.model import BallModel, BallState, Crossing, PlaneCrossing
 from tabletennis.ball.params import ImpactLaw
 from tabletennis.errors import TableTennisError
+from tabletennis.planning import hitting_point
 from tabletennis.planning.hitting_point import (NoHitSolution, ballistic_outgoing_velocity,
                                                 racket_for_rebound, solve_hit)
 from tabletennis.planning.strategy import StrategyConfig, Target, UniformStrategy
@@ -111,3 +112,56 @@ def test_no_solution_is_reported():
     with pytest.raises(NoHitSolution):
         racket_for_rebound(i, i, 0.78)
     assert issubclass(NoHitSolution, TableTennisError)
+
+
+def test_the_validating_flight_is_skipped_only_where_it_cannot_change_the_answer(monkeypatch):
+    """Over random hits (those below the table's top past its end find no return), solving with
+    the shooting's own flight standing in for the validating one gives the same outgoing velocity,
+    net height and refusals as always flying it; the landing points agree to 1e-9 m."""
+    rng = np.random.default_rng(5)
+    strategy = UniformStrategy(StrategyConfig(seed=5), scene=SceneConfig())
+    top = MODEL.scene.table_top_z
+    skipped, compared = [], 0
+    quick = hitting_point._surfaces_cannot_matter
+
+    def recording(model, p0, crossing):
+        skipped.append(quick(model, p0, crossing))
+        return skipped[-1]
+
+    for k in range(60):
+        p = np.array([rng.uniform(-0.8, 0.8), rng.uniform(-0.4, 0.3), top + rng.uniform(-0.3, 0.5)])
+        i = np.array([rng.uniform(-1.0, 1.0), rng.uniform(2.0, 6.0), rng.uniform(-3.0, 2.0)])
+        target = strategy.choose(k)
+        answers = []
+        for check in (recording, lambda *a: False):
+            monkeypatch.setattr(hitting_point, "_surfaces_cannot_matter", check)
+            try:
+                answers.append(solve_hit(p, i, target, MODEL))
+            except NoHitSolution as e:
+                answers.append(str(e))
+        a, b = answers
+        if isinstance(a, str) or isinstance(b, str):
+            assert a == b
+            continue
+        compared += 1
+        assert np.array_equal(a.v_WOut, b.v_WOut) and a.z_net_flown == b.z_net_flown
+        assert np.max(np.abs(a.p_WLand - b.p_WLand)) < 1e-9
+    assert compared >= 20 and sum(skipped) >= 10
+
+
+def test_a_hit_below_the_table_top_or_a_net_skimming_return_is_validated():
+    """The two cases where the table or the net could touch the return before it lands."""
+    scene, r = MODEL.scene, MODEL.ball.radius
+    high = np.array([0.0, 0.2, scene.table_top_z + 0.2])
+
+    def crossing(z, v):
+        return Crossing(0.3, "net", np.array([0.0, scene.y_net, z]), np.array(v, dtype=float))
+
+    clear = crossing(scene.net_top_z + r + 0.05, [0.0, -6.0, -1.0])
+    assert hitting_point._surfaces_cannot_matter(MODEL, high, clear)
+    low = np.array([0.0, 0.2, scene.table_top_z + r - 0.01])      # below the contact height
+    assert not hitting_point._surfaces_cannot_matter(MODEL, low, clear)
+    skim = crossing(scene.net_top_z + r + 0.001, [0.0, -6.0, -1.0])   # within 1 mm + descent
+    assert not hitting_point._surfaces_cannot_matter(MODEL, high, skim)
+    steep = crossing(scene.net_top_z + r + 0.004, [0.0, -1.0, -2.0])  # descends 4.5 cm/y-cm
+    assert not hitting_point._surfaces_cannot_matter(MODEL, high, steep)
