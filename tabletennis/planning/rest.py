@@ -38,7 +38,8 @@ def rest_motion(t0: float, q, qd, qdd, goal, nominal: float, *, feasibility: Fea
 def _first_option(t0, q, qd, qdd, goal, nominal, feasibility, clearance, period):
     """(the first option that fits, True), or (the direct quintic, False) if none does."""
     first = None
-    for a0 in (qdd, 0.0):
+    # From zero acceleration only once: a follow-through's stop starts with none already.
+    for a0 in ((qdd, 0.0) if np.any(qdd) else (0.0,)):
         seg, ok = _ladder(t0, q, qd, a0, goal, nominal, feasibility, clearance, period)
         if ok:
             return seg, True
