@@ -233,13 +233,17 @@ class AdaptiveStageMachine(StageMachine):
     def _first_clear(self, choices: list[_Choice]) -> _Choice:
         """The first of the choices (least cost first) whose motion keeps the arm and the blade
         clear of the table and of each other (planning/clearance.py), and after whose hit the arm
-        can stop inside its limits, else why the best is not."""
-        reason = ""
+        can stop inside its limits, else why the best is not. The motions to one hit share its
+        follow-through: it is checked once (a failing one tries every way to stop, ~45 ms)."""
+        reason, stops = "", {}
         for ch in choices:
             names = ("the approach", "the stroke")[-len(ch.segment.parts):]
             clash = next((f"{n}: {w}" for n, w in ((n, self._table_clash(seg)) for n, seg in
                                                    zip(names, ch.segment.parts)) if w), "")
-            clash = clash or self._can_stop(ch.hit)
+            if not clash:
+                if id(ch.hit) not in stops:
+                    stops[id(ch.hit)] = self._can_stop(ch.hit)
+                clash = stops[id(ch.hit)]
             if not clash:
                 return ch
             reason = reason or clash
