@@ -183,6 +183,10 @@ class TableClearance:
     def violation(self, q) -> str:
         """'' if every arm shape keeps its margin from the table and the net, and the blade from
         the links, else the closest."""
+        c = self.config
+        if (self._one_margin and self._least_distance(q, c.cap) >= c.link_margin
+                and self._under() <= 0.0):
+            return ""   # clear: no pair needs naming (the quick path of `_least_distance`)
         pairs = self._pairs(q, self.config.cap)
         under = self._under()
         if under > 0.0:

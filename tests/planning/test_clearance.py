@@ -140,19 +140,23 @@ def test_a_posture_asked_for_again_after_another_is_measured_again():
 
 
 def test_the_quick_least_distance_is_the_named_pairs_own_over_random_postures():
-    # With one margin for every shape proximity and distance skip naming the pairs; they must be
-    # what the per-pair path gives (margins that differ take that path).
+    # With one margin for every shape proximity, distance and a clear posture's violation skip
+    # naming the pairs; they must be what the per-pair path gives (margins that differ take it).
     quick = TableClearance(ClearanceConfig(), scene=SCENE)
     named = TableClearance(ClearanceConfig(), scene=SCENE)
     named._one_margin = False
     assert quick._one_margin
     assert not TableClearance(ClearanceConfig(blade_margin=0.02), scene=SCENE)._one_margin
     rng = np.random.default_rng(5)
-    near = 0
+    near = clashes = 0
     for _ in range(200):
         q = rng.uniform(quick.limits.q_lo, quick.limits.q_hi)
         assert quick.proximity(q) == named.proximity(q)
         assert quick.distance(q, within=0.05) == min(
             (d for d, _, _, _ in named._pairs(q, 0.05)), default=np.inf)
         near += quick.proximity(q) < quick.config.cap
+        why = quick.violation(q)
+        assert why == named.violation(q)
+        clashes += bool(why)
     assert near > 50   # most postures have something within the cap: the test compares numbers
+    assert 20 < clashes < 180   # and both verdicts of violation occur
