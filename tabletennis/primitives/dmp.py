@@ -29,7 +29,8 @@ from tabletennis.primitives.formulations import (amplitude_scaling, line_coeffic
                                                  target_coefficients, transformed_acceleration)
 from tabletennis.primitives.integration import (N_STATE_FIXED, DmpState, Rollout, change_goal,
                                                 dmp_step, initial_state, rollout, state_from_vector,
-                                                state_size, state_to_vector, virtual_time)
+                                                state_size, state_to_vector, steps_ahead,
+                                                virtual_time)
 from tabletennis.primitives.learning import fit_weights, learn_primitive, reference_forcing
 from tabletennis.primitives.primitive import DmpPrimitive, stack_primitives
 
@@ -39,7 +40,7 @@ __all__ = [
     "basis_centers", "basis_widths", "canonical_step", "change_goal", "dmp_step", "fit_weights",
     "forcing_term", "initial_state", "learn_primitive", "line_coefficients", "phase_at_time",
     "reference_forcing", "rollout", "stack_primitives", "state_from_vector", "state_size",
-    "state_to_vector", "target_coefficients", "time_of_phase", "transformed_acceleration",
+    "state_to_vector", "steps_ahead", "target_coefficients", "time_of_phase", "transformed_acceleration",
     "virtual_time",
 ]
 

@@ -3,7 +3,10 @@
 A thin adapter around tabletennis.primitives.integration: the running DMP state (phase z, y, y-dot,
 y-ddot, the start y_0, the goal g_f, g-dot_f and duration tau it is running with, the moving target's
 polynomial) lives in the Context as discrete state and is advanced by a periodic discrete update every
-`config.time_step` seconds (1 kHz by default). Discrete rather than continuous state because
+`config.time_step` seconds (1 kHz by default); a running movement's steps are rolled out 64 at a time
+(integration.steps_ahead, the same maps: ~5 us a step against ~0.25 ms for one step alone) and handed
+out one an update, and rolled out again from the present state after a change of goal or duration.
+Discrete rather than continuous state because
 (1) the primitive is integrated by the same exact-phase RK4 step as the offline rollouts, so the
 system and `rollout` give the same numbers; (2) a goal or duration change re-plans the moving
 target, a jump in the polynomial's coefficients that is a discrete event, not an ODE; (3) the
@@ -57,9 +60,12 @@ from pydrake.systems.framework import BasicVector, Context, DiscreteValues, Leaf
 
 from tabletennis.errors import DmpError
 from tabletennis.primitives.integration import (
-    N_STATE_FIXED, DmpState, change_goal, dmp_step, initial_state, state_from_vector, state_to_vector)
+    N_STATE_FIXED, DmpState, change_goal, initial_state, state_from_vector, state_to_vector,
+    steps_ahead)
 from tabletennis.primitives.momp import combine_primitives
 from tabletennis.primitives.primitive import DmpPrimitive, stack_primitives
+
+_AHEAD = 64   # steps of a running movement rolled out at once (`DmpSource._next`)
 
 
 class DmpSource(LeafSystem):
@@ -76,6 +82,7 @@ class DmpSource(LeafSystem):
         self._combine = bool(combine)
         self._n = self._D if self._combine else self._L * self._D   # joints the state runs
         self._combined = (None, None)   # the last combined primitive and its key (see _model)
+        self._ahead = None   # (model, the states rolled out ahead, the last handed out; `_next`)
         self._dt = float(self._stacked.config.time_step if time_step is None else time_step)
         if not (np.isfinite(self._dt) and self._dt > 0.0):
             raise DmpError(f"time_step must be a positive number of seconds, got {time_step!r}")
@@ -212,9 +219,28 @@ class DmpSource(LeafSystem):
                     or not np.array_equal(goal_velocity, state.goal_velocity)):
                 state = change_goal(model, state, goal_position=goal_position,
                                     goal_velocity=goal_velocity, duration=duration)
-            state = dmp_step(model, state, self._dt)
+                x = state_to_vector(state)
+            discrete_state.get_mutable_vector(self._dmp_index).SetFromVector(self._next(model, x,
+                                                                                        state))
+            discrete_state.get_mutable_vector(self._mode_index).SetFromVector(mode)
+            return
         discrete_state.get_mutable_vector(self._dmp_index).SetFromVector(state_to_vector(state))
         discrete_state.get_mutable_vector(self._mode_index).SetFromVector(mode)
+
+    def _next(self, model: DmpPrimitive, x: np.ndarray, state: DmpState) -> np.ndarray:
+        """The state vector one step after x (the running `state`, goal and duration as it holds
+        them): from the steps rolled out ahead when x is the last one handed out of them for this
+        model, else from a new roll-out of `_AHEAD` steps from x (integration.steps_ahead; one step
+        alone costs ~0.25 ms of numpy, 64 at once ~5 us a step). The steps ahead depend only on x
+        and the model: a change of goal or duration changes x, a reset or a start restarts."""
+        ahead = self._ahead
+        if (ahead is not None and ahead[0] is model and ahead[2] + 1 < len(ahead[1])
+                and np.array_equal(x, ahead[1][ahead[2]])):
+            k = ahead[2] + 1
+        else:
+            ahead, k = (model, np.vstack([x, steps_ahead(model, state, self._dt, _AHEAD)]), 0), 1
+        self._ahead = (model, ahead[1], k)
+        return ahead[1][k]
 
     def _mode_value(self, context: Context) -> np.ndarray:
         return context.get_discrete_state(self._mode_index).get_value()

@@ -277,6 +277,22 @@ def dmp_step(primitive: DmpPrimitive, state: DmpState, dt: float) -> DmpState:
     return state.replace(phase=float(z[1]), position=Y[1], velocity=Yd[1], acceleration=Ydd[1])
 
 
+def steps_ahead(primitive: DmpPrimitive, state: DmpState, dt: float, n: int) -> np.ndarray:
+    """The state vectors (`state_to_vector`) of the next n steps of `dmp_step` from `state`, as
+    (n, 4 + 12 D): the same RK4 maps, built for all n steps at once (as `rollout`), so each agrees
+    with the repeated step's to rounding (the phase and the target's time follow the step count,
+    not the accumulated phase: about 1e-12 rad apart after 250 steps)."""
+    if not (math.isfinite(dt) and dt > 0.0) or n < 1:
+        raise DmpError(f"steps_ahead needs a positive dt and n >= 1, got dt={dt!r}, n={n!r}")
+    z, Y, Yd, Ydd = _run(primitive, state, np.full(int(n), float(dt)))
+    D = primitive.n_dofs
+    out = np.tile(state_to_vector(state), (int(n), 1))
+    out[:, 0] = z[1:]
+    for k, block in enumerate((Y, Yd, Ydd)):
+        out[:, N_STATE_FIXED + k * D:N_STATE_FIXED + (k + 1) * D] = block[1:]
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class Rollout:
     """A sampled run: t (K,) s from the start; phase (K,); position, velocity, acceleration (K, D)."""

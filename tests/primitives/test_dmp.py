@@ -10,10 +10,10 @@ from tabletennis.config import from_dict, load_yaml
 from tabletennis.errors import ConfigError, DmpError, TableTennisError
 from tabletennis.primitives.demos import striking_demonstration
 from tabletennis.primitives.dmp import (
-    AmplitudeScaling, Dmp, DmpConfig, Formulation, Regression, amplitude_scaling,
+    N_STATE_FIXED, AmplitudeScaling, Dmp, DmpConfig, Formulation, Regression, amplitude_scaling,
     basis_activations, basis_centers, basis_widths, canonical_step, change_goal, dmp_step,
     forcing_term, initial_state, learn_primitive, phase_at_time, rollout, stack_primitives,
-    state_from_vector, state_size, state_to_vector, time_of_phase, virtual_time)
+    state_from_vector, state_size, state_to_vector, steps_ahead, time_of_phase, virtual_time)
 from tabletennis.quintic import evaluate, quintic_coefficients
 
 
@@ -150,6 +150,28 @@ def test_rollout_equals_repeated_steps(primitive):
         np.testing.assert_allclose(s.position, r.position[k], atol=1e-12)
         np.testing.assert_allclose(s.velocity, r.velocity[k], atol=1e-11)
         np.testing.assert_allclose(s.acceleration, r.acceleration[k], atol=1e-9)
+
+
+def test_steps_ahead_are_the_repeated_steps(primitive):
+    # DmpSource hands out a running movement's steps from these: the goal, duration and target
+    # fields exactly the state's, the phase and motion the repeated step's to rounding.
+    s = dmp_step(primitive, initial_state(primitive, goal_position=primitive.goal_position + 0.1),
+                 0.002)
+    ahead = steps_ahead(primitive, s, 0.002, 150)
+    assert ahead.shape == (150, state_size(primitive.n_dofs))
+    n, fixed = primitive.n_dofs, N_STATE_FIXED
+    for k in range(150):
+        s = dmp_step(primitive, s, 0.002)
+        x = state_to_vector(s)
+        np.testing.assert_array_equal(ahead[k, 1:fixed], x[1:fixed])
+        np.testing.assert_array_equal(ahead[k, fixed + 3 * n:], x[fixed + 3 * n:])
+        assert ahead[k, 0] == pytest.approx(x[0], rel=1e-13)
+        np.testing.assert_allclose(ahead[k, fixed:fixed + n], s.position, atol=1e-12)
+        np.testing.assert_allclose(ahead[k, fixed + n:fixed + 2 * n], s.velocity, atol=1e-11)
+        np.testing.assert_allclose(ahead[k, fixed + 2 * n:fixed + 3 * n], s.acceleration,
+                                   atol=1e-9)
+    with pytest.raises(DmpError, match="steps_ahead"):
+        steps_ahead(primitive, s, 0.0, 3)
 
 
 def test_rk4_error_falls_with_the_fourth_power_of_the_step(demo):
