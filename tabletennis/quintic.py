@@ -208,10 +208,14 @@ def _peak_abs_acceleration(alpha: np.ndarray, T: float) -> np.ndarray:
         lin = np.where(B != 0.0, -C / B, 0.0)
         r1 = np.where(quad, (-B + disc) / (2.0 * A), lin)
         r2 = np.where(quad, (-B - disc) / (2.0 * A), lin)
-    taus = np.stack([np.zeros_like(a2), np.full_like(a2, T), r1, r2])
-    taus = np.clip(np.where(np.isfinite(taus), taus, 0.0), 0.0, T)
-    acc = a2 + taus * (a3 + taus * (a4 + taus * a5))
-    return np.max(np.abs(acc), axis=0)
+    # The ends and the two roots, each evaluated on its own (no stacked copy): at tau = 0 the
+    # acceleration is a2 itself.
+    peak = np.abs(a2)
+    for tau in (T, r1, r2):
+        if tau is not T:
+            tau = np.clip(np.where(np.isfinite(tau), tau, 0.0), 0.0, T)
+        np.maximum(peak, np.abs(a2 + tau * (a3 + tau * (a4 + tau * a5))), out=peak)
+    return peak
 
 
 def thesis_final_acceleration(*, duration: float, p_i, v_i, p_f, v_f) -> np.ndarray:
