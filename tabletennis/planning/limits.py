@@ -68,8 +68,9 @@ class Feasibility:
         """Inverse dynamics (N, 7) along samples q, qd, qdd (N, 7), gravity included."""
         plant, ctx, forces = self.plant, self._context, self._forces
         out = np.empty_like(q)
+        x = np.hstack([q, qd])
         for k in range(q.shape[0]):
-            plant.SetPositionsAndVelocities(ctx, np.concatenate([q[k], qd[k]]))
+            plant.SetPositionsAndVelocities(ctx, x[k])
             plant.CalcForceElementsContribution(ctx, forces)
             out[k] = plant.CalcInverseDynamics(ctx, qdd[k], forces)
         return out
