@@ -49,6 +49,11 @@ SURFACES = ("table", "net", "floor")
 PLANES_START_DEPTH = 0.02
 #: Newton on a plane's cubic stops at this residual [m].
 _ROOT_TOLERANCE = 1e-12
+# The empty arrays of free_flight's arguments (a tracker without boxes or planes).
+_NO_AXES = np.zeros(0, dtype=np.int64)
+_NO_VALUES = np.zeros(0)
+_NO_BOXES = np.zeros((0, 3))
+_NO_FLOOR = np.zeros(0, dtype=bool)
 
 
 class Geometry(enum.Enum):
@@ -188,6 +193,20 @@ class BoxSurfaces:
     def tracker(self, p, surfaces: tuple[str, ...]) -> "_BoxTracker":
         return _BoxTracker(self, p, surfaces)
 
+    def free_flight_boxes(self, surfaces: tuple[str, ...]
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(lo, hi, floor) of `surfaces` for free_flight.advance: the boxes' corners (m, 3) and
+        which are the floor (m,), in the order of `surfaces`; built once per surface tuple."""
+        cache = self.__dict__.setdefault("_free_flight", {})
+        if surfaces not in cache:
+            lo = np.zeros((len(surfaces), 3))
+            hi = np.zeros((len(surfaces), 3))
+            for j, s in enumerate(surfaces):
+                if s != "floor":
+                    lo[j], hi[j] = self._bounds[s]
+            cache[surfaces] = (lo, hi, np.array([s == "floor" for s in surfaces], dtype=bool))
+        return cache[surfaces]
+
 
 class _BoxTracker:
     """One flight's contact search against BoxSurfaces: keeps the gaps at the current step's start."""
@@ -241,6 +260,21 @@ class _BoxTracker:
         """The step had no contact: its end is the next step's start."""
         if self.surfaces:
             self.g = self._g1
+
+    def free_flight(self) -> tuple:
+        """The surfaces as free_flight.advance takes them: (box lo, box hi, floor flags, the
+        floor's height, the ball's radius, plane axes, values, directions): the boxes, no planes."""
+        b = self.boxes
+        lo, hi, floor = b.free_flight_boxes(self.surfaces)
+        return lo, hi, floor, b._floor_z, b.radius, _NO_AXES, _NO_VALUES, _NO_AXES
+
+    def gaps(self) -> np.ndarray:
+        """The gaps at the present step's start (free_flight.advance updates them in place)."""
+        return np.array(self.g, dtype=float)
+
+    def set_gaps(self, gaps: np.ndarray) -> None:
+        """The gaps at the present step's start, after free_flight.advance's steps."""
+        self.g = gaps.tolist()
 
     def normal(self, surface: str, p, v) -> np.ndarray:
         return self.boxes.gap(surface, p)[1]
@@ -318,6 +352,28 @@ class _PlaneTracker:
         pass
 
     def after_impact(self, p) -> None:
+        pass
+
+    def free_flight(self) -> tuple:
+        """The surfaces as free_flight.advance takes them (_BoxTracker.free_flight): no boxes;
+        the table and the floor as planes crossed downwards, the net's plane either way (the
+        sign tests of first_contact's plane_root calls)."""
+        pl = self.planes
+        cache = pl.__dict__.setdefault("_free_flight", {})
+        if self.surfaces not in cache:
+            spec = {"table": (2, pl.z_table, Direction.DOWN), "net": (1, pl.y_net, Direction.EITHER),
+                    "floor": (2, pl.z_floor, Direction.DOWN)}
+            rows = [spec[s] for s in self.surfaces]
+            cache[self.surfaces] = (np.array([r[0] for r in rows], dtype=np.int64),
+                                    np.array([r[1] for r in rows], dtype=float),
+                                    np.array([int(r[2]) for r in rows], dtype=np.int64))
+        axes, values, dirs = cache[self.surfaces]
+        return _NO_BOXES, _NO_BOXES, _NO_FLOOR, 0.0, 0.0, axes, values, dirs
+
+    def gaps(self) -> np.ndarray:
+        return _NO_VALUES
+
+    def set_gaps(self, gaps: np.ndarray) -> None:
         pass
 
     def normal(self, surface: str, p, v) -> np.ndarray:

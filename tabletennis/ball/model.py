@@ -2,7 +2,8 @@
 
 This is the one ball model of the project: the launcher solves serves with it, the event-mode world
 resolves the impacts it finds inside a plant step with it, the hitting-point solver shoots with it, and
-the predictor rolls the filter's estimate forward with a coarse variant of it. Pure numpy.
+the predictor rolls the filter's estimate forward with a coarse variant of it. Pure numpy, but for the
+flight's uneventful steps, which free_flight.py takes compiled (numba) with the same numbers.
 
 A flight is integrated by RK4 steps of at most `max_step`; inside each step the surfaces and the planes
 whose crossings are asked for are located by `events.py` (the project's one event locator) on the
@@ -23,11 +24,18 @@ import numpy as np
 from tabletennis.ball.events import (SURFACES, BoxSurfaces, Direction, Geometry, plane_root,
                                      surfaces_for)
 from tabletennis.ball.flight import acceleration, rk4_step
+from tabletennis.ball.free_flight import advance
 from tabletennis.ball.impact import surface_impact
 from tabletennis.ball.params import BallParams, ImpactConfig
 from tabletennis.ball.path import FlightPath
 from tabletennis.errors import ConfigError
 from tabletennis.frames import SceneConfig
+
+#: Whether `simulate` takes a flight's uneventful steps in free_flight.advance (the same numbers as
+#: its Python loop, faster); False runs every step in Python (the tests compare the two).
+_FREE_FLIGHT = True
+_NO_KNOTS = np.zeros((0, 7))
+_ARGS_KEPT = 64
 
 __all__ = ["SURFACES", "Geometry", "BallState", "Impact", "Crossing", "FlightResult",
            "PlaneCrossing", "BallModel"]
@@ -119,6 +127,7 @@ class BallModel:
         self.max_step = float(max_step)
         self.geometry = geometry
         self._surfaces = surfaces_for(geometry, scene, ball.radius)
+        self._free_flight_args: dict = {}   # `_fast_args`
         # The exact gaps, whatever the geometry (the world's skip bounds and contact monitor).
         self._boxes = (self._surfaces if isinstance(self._surfaces, BoxSurfaces)
                        else BoxSurfaces(scene, ball.radius))
@@ -179,7 +188,12 @@ class BallModel:
             if stop:
                 return _result(BallState(t, p, v, w), impacts, crossings, surf, knots)
         ball, h_max = self.ball, self.max_step
+        fast = _FREE_FLIGHT and self._fast_args(contacts, planes)
         while t < t_end - 1e-12:
+            if fast:
+                t, p, v = self._free_steps(t, t_end, p, v, w, contacts, fast, knots)
+                if not t < t_end - 1e-12:
+                    break
             h = min(h_max, t_end - t)
             p1, v1 = rk4_step(p, v, w, h, ball)
             hit = contacts.first_contact(p, v, p1, v1, h)
@@ -215,6 +229,42 @@ class BallModel:
                 return _result(BallState(t, p, v, w), impacts, crossings, surf, knots)
         return _result(BallState(t, p, v, w), impacts, crossings, None, knots)
 
+    def _fast_args(self, contacts, planes) -> tuple:
+        """free_flight.advance's surface and plane arrays for this flight's tracker and planes
+        (built once for each surface tuple and set of planes; at most _ARGS_KEPT sets kept)."""
+        key = (contacts.surfaces, tuple(planes))
+        args = self._free_flight_args.get(key)
+        if args is None:
+            if len(self._free_flight_args) >= _ARGS_KEPT:
+                self._free_flight_args.clear()
+            lo, hi, floor, floor_z, r, axes, values, dirs = contacts.free_flight()
+            if planes:
+                axes = np.concatenate([axes, np.array([pl.axis for pl in planes], dtype=np.int64)])
+                values = np.concatenate([values, np.array([pl.value for pl in planes],
+                                                          dtype=float)])
+                dirs = np.concatenate([dirs, np.zeros(len(planes), dtype=np.int64)])
+            args = self._free_flight_args[key] = (lo, hi, floor, floor_z, r, axes, values, dirs)
+        return args
+
+    def _free_steps(self, t, t_end, p, v, w, contacts, fast, knots):
+        """(t, p, v) after free_flight.advance's steps (the uneventful ones from t); the
+        tracker's gaps and the recorded knots follow them."""
+        lo, hi, floor, floor_z, r, axes, values, dirs = fast
+        gaps = contacts.gaps()
+        ball = self.ball
+        if knots is None:
+            buffer, last = _NO_KNOTS, 0.0
+        else:
+            buffer = np.empty((int((t_end - t) / self.max_step) + 2, 7))
+            last = knots.pieces[-1][0][-1]
+        t, p, v, rows = advance(t, t_end, p, v, w, self.max_step, ball.drag_C, ball.gravity,
+                                ball.magnus_K, lo, hi, floor, gaps, floor_z, r, axes, values,
+                                dirs, buffer, last)
+        contacts.set_gaps(gaps)
+        if rows:
+            knots.extend(buffer[:rows])
+        return t, p, v
+
     def _impact(self, t, p, v, w, surface, contacts, impacts, stop_on, max_impacts) -> bool:
         """Applies `surface`'s law at (t, p, v, w), records it; whether the flight stops here."""
         n = contacts.normal(surface, p, v)
@@ -240,6 +290,13 @@ class _Knots:
 
     def restart(self, t, p, v) -> None:
         self.pieces.append(([t], [np.array(p, dtype=float)], [np.array(v, dtype=float)]))
+
+    def extend(self, rows: np.ndarray) -> None:
+        """Knots (t, p, v) as rows of 7, each later than the last by more than 1e-12 s."""
+        ts, ps, vs = self.pieces[-1]
+        ts.extend(rows[:, 0].tolist())
+        ps.extend(rows[:, 1:4])
+        vs.extend(rows[:, 4:7])
 
     def add(self, t, p, v) -> None:
         ts, ps, vs = self.pieces[-1]
