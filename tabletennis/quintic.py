@@ -1,5 +1,6 @@
 """Fifth-order boundary polynomials (thesis Appendix A), shared by the planner's stages (Section 2.3)
-and the hitting primitive's moving target (Eq. 3.8). Pure numpy.
+and the hitting primitive's moving target (Eq. 3.8). Numpy, but for the minimax rounds of
+`min_peak_final_acceleration`, compiled with numba (`_min_peak_compiled`, the same numbers).
 
 A quintic runs over the local time tau in [0, T] (T = t_f - t_i, the duration); each of its n
 components (joints) k follows theta_k(tau) = sum_l alpha_kl tau^l, l = 0..5 (Eq. 5.1 written in the
@@ -53,6 +54,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from tabletennis.errors import TrajectoryError
 
@@ -244,6 +246,8 @@ def min_peak_final_acceleration(duration: float, p_i, v_i, p_f, v_f, a_i=0.0) ->
     base = quintic_coefficients(duration=T, p_i=p_i, v_i=v_i, a_i=a_i, p_f=p_f, v_f=v_f, a_f=0.0)
     unit = quintic_coefficients(duration=T, p_i=0.0, v_i=0.0, a_i=0.0, p_f=0.0, v_f=0.0,
                                 a_f=1.0)[:, :1]
+    if _COMPILED:
+        return _min_peak_compiled(base, np.ascontiguousarray(unit[:, 0]), T, _GRID_S)
     n = base.shape[1]
 
     def peak(a):   # a (n,) or (m, n): the peak for each
@@ -265,6 +269,68 @@ def min_peak_final_acceleration(duration: float, p_i, v_i, p_f, v_f, a_i=0.0) ->
 
 
 _GRID = 33
+_GRID_S = np.linspace(0.0, 1.0, _GRID)
+#: Whether min_peak_final_acceleration runs `_min_peak_compiled` (the same numbers as its numpy
+#: rounds, about 20x faster); False runs the numpy rounds (the tests compare the two).
+_COMPILED = True
+
+
+@njit(cache=True)
+def _min_peak_compiled(base, unit, T, s):
+    """min_peak_final_acceleration's rounds on floats, compiled (numba, no fastmath): per component
+    and candidate a_f the very operations of `peak` and `_peak_abs_acceleration`, element by
+    element in their order, and the same bracket updates (argmin's first least index), so the
+    result is the numpy rounds' to the last bit. base (6, n), unit (6,): the quintics of a_f = 0 and
+    of a unit a_f alone; s: the grid's fractions."""
+    n, G = base.shape[1], s.shape[0]
+
+    def peak(j, a):
+        c2, c3 = base[2, j] + a * unit[2], base[3, j] + a * unit[3]
+        c4, c5 = base[4, j] + a * unit[4], base[5, j] + a * unit[5]
+        a2, a3, a4, a5 = 2.0 * c2, 6.0 * c3, 12.0 * c4, 20.0 * c5
+        A, B, C = 3.0 * a5, 2.0 * a4, a3
+        disc = math.sqrt(max(B * B - 4.0 * A * C, 0.0))
+        if abs(A) > 1e-12:
+            r1, r2 = (-B + disc) / (2.0 * A), (-B - disc) / (2.0 * A)
+        else:
+            r1 = r2 = -C / B if B != 0.0 else 0.0
+        best = abs(a2)
+        for k in range(3):
+            tau = T if k == 0 else r1 if k == 1 else r2
+            if k > 0:
+                tau = min(max(tau if math.isfinite(tau) else 0.0, 0.0), T)
+            v = abs(a2 + tau * (a3 + tau * (a4 + tau * a5)))
+            if v > best or v != v:
+                best = v
+        return best
+
+    bound = np.empty(n)
+    lo, hi = np.empty(n), np.empty(n)
+    for j in range(n):
+        bound[j] = peak(j, 0.0)
+        lo[j], hi[j] = -bound[j], bound[j]
+    while True:
+        more = False
+        for j in range(n):
+            if hi[j] - lo[j] > 1e-6 * bound[j]:
+                more = True
+        if not more:
+            break
+        for j in range(n):
+            d = hi[j] - lo[j]
+            k_best, v_best = 0, np.inf
+            for k in range(G):
+                v = peak(j, lo[j] + s[k] * d)
+                if v < v_best or (k == 0):
+                    k_best, v_best = k, v
+            l0 = lo[j]
+            lo[j] = l0 + s[max(k_best - 1, 0)] * d
+            hi[j] = l0 + s[min(k_best + 1, G - 1)] * d
+    out = np.empty(n)
+    for j in range(n):
+        a_f = 0.5 * (lo[j] + hi[j])
+        out[j] = a_f if bound[j] > 0.0 and peak(j, a_f) <= bound[j] else 0.0
+    return out
 
 
 @dataclass(frozen=True)

@@ -172,6 +172,29 @@ def test_min_peak_final_acceleration_is_the_brute_force_minimax():
     assert _peak_for(T, p_i, p_f, v_f, a_f) <= 1.001 * best
 
 
+def test_the_compiled_minimax_rounds_give_the_numpy_rounds_answer_bit_for_bit(monkeypatch):
+    """min_peak_final_acceleration's compiled rounds (quintic._min_peak_compiled) against its numpy
+    rounds: random hits of 1-8 joints, with and without a start acceleration, short and long
+    durations, and motions with nothing to do (bound 0: a_f = 0)."""
+    import tabletennis.quintic as quintic
+    rng = np.random.default_rng(11)
+    nonzero = 0
+    for i in range(400):
+        n = 7 if i % 3 else int(rng.integers(1, 9))
+        T = float(rng.uniform(0.05, 1.5)) if i % 40 else float(rng.choice([1e-3, 5.0]))
+        p_i, v_i, p_f, v_f = (rng.normal(0.0, s, n) for s in (1.0, 3.0, 1.0, 5.0))
+        if i % 37 == 0:
+            v_i, v_f, p_f = np.zeros(n), np.zeros(n), p_i.copy()
+        a_i = rng.normal(0.0, 20.0, n) if i % 2 else 0.0
+        answers = []
+        for compiled in (False, True):
+            monkeypatch.setattr(quintic, "_COMPILED", compiled)
+            answers.append(min_peak_final_acceleration(T, p_i, v_i, p_f, v_f, a_i=a_i))
+        np.testing.assert_array_equal(answers[0], answers[1])
+        nonzero += int(np.count_nonzero(answers[0]))
+    assert nonzero > 1000
+
+
 def test_positional_and_incomplete_calls_are_rejected():
     with pytest.raises(TypeError):
         quintic_coefficients(0.3, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0)        # planner's old order
