@@ -5,7 +5,8 @@
 Spin w is constant in flight (no air torque is modelled). Two integrators:
   * `symplectic_euler_step`: the thesis's discrete form of Eq. (2.1), first order; what the thesis's
     EKF uses.
-  * `rk4_step`: classical Runge-Kutta, fourth order; the reference integrator everything else uses.
+  * `rk4_step`: classical Runge-Kutta, fourth order; the reference integrator everything else uses
+    (its arithmetic, `rk4_floats`, compiled with numba: scalar steps no array expression batches).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from tabletennis.ball.params import BallParams
 
@@ -48,8 +50,8 @@ def symplectic_euler_step(p: np.ndarray, v: np.ndarray, dt: float,
     return p + v_next * dt, v_next
 
 
-def _acc(ux: float, uy: float, uz: float, C: float, g: float, k: float, wx: float, wy: float,
-         wz: float) -> tuple[float, float, float]:
+@njit(cache=True)
+def _acc(ux, uy, uz, C, g, k, wx, wy, wz):
     """acceleration() on floats: the RK4 stages' hot path (numpy's per-call cost dominates 3-vectors)."""
     c = -C * math.sqrt(ux * ux + uy * uy + uz * uz)
     ax, ay, az = c * ux, c * uy, c * uz - g
@@ -60,13 +62,12 @@ def _acc(ux: float, uy: float, uz: float, C: float, g: float, k: float, wx: floa
     return ax, ay, az
 
 
-def rk4_step(p: np.ndarray, v: np.ndarray, w: np.ndarray, h: float,
-             ball: BallParams) -> tuple[np.ndarray, np.ndarray]:
-    """One classical RK4 step of the free flight over h seconds (on floats: about 3x faster than the
-    same arithmetic on numpy 3-vectors, and the same numbers)."""
-    C, g, k = ball.drag_C, ball.gravity, ball.magnus_K
-    vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
-    wx, wy, wz = (float(w[0]), float(w[1]), float(w[2])) if k != 0.0 else (0.0, 0.0, 0.0)
+@njit(cache=True)
+def rk4_floats(px, py, pz, vx, vy, vz, wx, wy, wz, h, C, g, k):
+    """One classical RK4 step of the free flight on floats, compiled (numba, no fastmath: the
+    operations of this source in its order, so the same numbers as the source run by Python;
+    `rk4_floats.py_func` is that, tests/ball/test_free_flight.py compares them): (p+, v+) as six
+    floats. C, g, k: BallParams.drag_C, gravity, magnus_K (w is not read when k is 0)."""
     hh = 0.5 * h
     a1x, a1y, a1z = _acc(vx, vy, vz, C, g, k, wx, wy, wz)
     v2x, v2y, v2z = vx + hh * a1x, vy + hh * a1y, vz + hh * a1z
@@ -76,13 +77,24 @@ def rk4_step(p: np.ndarray, v: np.ndarray, w: np.ndarray, h: float,
     v4x, v4y, v4z = vx + h * a3x, vy + h * a3y, vz + h * a3z
     a4x, a4y, a4z = _acc(v4x, v4y, v4z, C, g, k, wx, wy, wz)
     h6 = h / 6.0
-    p_next = np.array([float(p[0]) + h6 * (vx + 2.0 * v2x + 2.0 * v3x + v4x),
-                       float(p[1]) + h6 * (vy + 2.0 * v2y + 2.0 * v3y + v4y),
-                       float(p[2]) + h6 * (vz + 2.0 * v2z + 2.0 * v3z + v4z)])
-    v_next = np.array([vx + h6 * (a1x + 2.0 * a2x + 2.0 * a3x + a4x),
-                       vy + h6 * (a1y + 2.0 * a2y + 2.0 * a3y + a4y),
-                       vz + h6 * (a1z + 2.0 * a2z + 2.0 * a3z + a4z)])
-    return p_next, v_next
+    return (px + h6 * (vx + 2.0 * v2x + 2.0 * v3x + v4x),
+            py + h6 * (vy + 2.0 * v2y + 2.0 * v3y + v4y),
+            pz + h6 * (vz + 2.0 * v2z + 2.0 * v3z + v4z),
+            vx + h6 * (a1x + 2.0 * a2x + 2.0 * a3x + a4x),
+            vy + h6 * (a1y + 2.0 * a2y + 2.0 * a3y + a4y),
+            vz + h6 * (a1z + 2.0 * a2z + 2.0 * a3z + a4z))
+
+
+def rk4_step(p: np.ndarray, v: np.ndarray, w: np.ndarray, h: float,
+             ball: BallParams) -> tuple[np.ndarray, np.ndarray]:
+    """One classical RK4 step of the free flight over h seconds (`rk4_floats` on the vectors'
+    entries)."""
+    k = ball.magnus_K
+    wx, wy, wz = (float(w[0]), float(w[1]), float(w[2])) if k != 0.0 else (0.0, 0.0, 0.0)
+    px, py, pz, vx, vy, vz = rk4_floats(float(p[0]), float(p[1]), float(p[2]), float(v[0]),
+                                        float(v[1]), float(v[2]), wx, wy, wz, float(h),
+                                        ball.drag_C, ball.gravity, k)
+    return np.array([px, py, pz]), np.array([vx, vy, vz])
 
 
 def fly(p: np.ndarray, v: np.ndarray, w: np.ndarray, duration: float, ball: BallParams,

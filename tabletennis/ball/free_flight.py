@@ -3,8 +3,9 @@
 Most RK4 steps of a flight meet nothing: no surface can be reached inside the step and no plane
 asked for is crossed. `advance` takes those steps in a numba-compiled loop and stops at the first
 step that might hold an event, before taking it, so that `simulate` handles that step (and every
-event) in Python exactly as before. The loop does the same floating-point operations in the same
-order as `flight.rk4_step`, `events.BoxSurfaces.gap_value`, the trackers' first checks and
+event) in Python exactly as before. The loop steps with `flight.rk4_floats` (rk4_step's own
+arithmetic) and does the same floating-point operations in the same order as
+`events.BoxSurfaces.gap_value`, the trackers' first checks and
 `events.plane_root`'s sign tests, so a flight ends with the same numbers to the last bit
 (tests/ball/test_free_flight.py compares both paths); numba does not reorder or fuse them without
 fastmath.
@@ -29,16 +30,7 @@ import math
 import numpy as np
 from numba import njit
 
-
-@njit(cache=True)
-def _acc(ux, uy, uz, C, g, k, wx, wy, wz):
-    c = -C * math.sqrt(ux * ux + uy * uy + uz * uz)
-    ax, ay, az = c * ux, c * uy, c * uz - g
-    if k != 0.0:
-        ax += k * (wy * uz - wz * uy)
-        ay += k * (wz * ux - wx * uz)
-        az += k * (wx * uy - wy * ux)
-    return ax, ay, az
+from tabletennis.ball.flight import rk4_floats
 
 
 @njit(cache=True)
@@ -75,21 +67,7 @@ def advance(t, t_end, p, v, w, h_max, C, g, k, box_lo, box_hi, box_floor, gaps, 
     record = knots.shape[0] > 0
     while t < t_end - 1e-12:
         h = min(h_max, t_end - t)
-        hh = 0.5 * h
-        a1x, a1y, a1z = _acc(vx, vy, vz, C, g, k, wx, wy, wz)
-        v2x, v2y, v2z = vx + hh * a1x, vy + hh * a1y, vz + hh * a1z
-        a2x, a2y, a2z = _acc(v2x, v2y, v2z, C, g, k, wx, wy, wz)
-        v3x, v3y, v3z = vx + hh * a2x, vy + hh * a2y, vz + hh * a2z
-        a3x, a3y, a3z = _acc(v3x, v3y, v3z, C, g, k, wx, wy, wz)
-        v4x, v4y, v4z = vx + h * a3x, vy + h * a3y, vz + h * a3z
-        a4x, a4y, a4z = _acc(v4x, v4y, v4z, C, g, k, wx, wy, wz)
-        h6 = h / 6.0
-        qx = px + h6 * (vx + 2.0 * v2x + 2.0 * v3x + v4x)
-        qy = py + h6 * (vy + 2.0 * v2y + 2.0 * v3y + v4y)
-        qz = pz + h6 * (vz + 2.0 * v2z + 2.0 * v3z + v4z)
-        ux = vx + h6 * (a1x + 2.0 * a2x + 2.0 * a3x + a4x)
-        uy = vy + h6 * (a1y + 2.0 * a2y + 2.0 * a3y + a4y)
-        uz = vz + h6 * (a1z + 2.0 * a2z + 2.0 * a3z + a4z)
+        qx, qy, qz, ux, uy, uz = rk4_floats(px, py, pz, vx, vy, vz, wx, wy, wz, h, C, g, k)
         if m > 0:
             dx, dy, dz = qx - px, qy - py, qz - pz
             travel = 1.01 * math.sqrt(dx * dx + dy * dy + dz * dz) + 1e-9

@@ -1,5 +1,6 @@
-"""The compiled free flight (ball/free_flight.py): a flight through it ends with the same numbers, to
-the last bit, as the same flight stepped in Python, for every geometry, spin, plane and record."""
+"""The compiled free flight (ball/free_flight.py) and RK4 step (flight.rk4_floats): a flight through
+the compiled loop ends with the same numbers, to the last bit, as the same flight stepped in Python,
+for every geometry, spin, plane and record; the compiled step is its source run by Python."""
 
 import numpy as np
 import pytest
@@ -82,3 +83,15 @@ def test_the_compiled_steps_take_the_uneventful_steps(monkeypatch):
         assert [i.surface for i in res.impacts][:1] == ["table"]
         counts.append(calls["n"])
     assert counts[0] > 1000 and counts[1] < 0.05 * counts[0], counts
+
+
+def test_the_compiled_rk4_step_is_its_source_run_by_python_bit_for_bit():
+    """flight.rk4_floats (compiled) against the same source run by the Python interpreter
+    (`py_func`): numba neither reorders nor fuses the step's floating-point operations."""
+    rng = np.random.default_rng(5)
+    for magnus in (False, True):
+        ball = BallParams(magnus=magnus)
+        for _ in range(2000):
+            args = (*rng.normal(0.0, 2.0, 3), *rng.normal(0.0, 8.0, 3), *rng.normal(0.0, 100.0, 3),
+                    float(rng.uniform(1e-6, 4e-3)), ball.drag_C, ball.gravity, ball.magnus_K)
+            assert flight.rk4_floats(*args) == flight.rk4_floats.py_func(*args)
