@@ -104,6 +104,10 @@ class IKConfig:
                             runway_time=self.runway_time)
 
 
+#: How many solves a _Program remembers (`_Program.solve`).
+_MEMO = 256
+
+
 class _Program:
     """One comfort-posture IK program (module docstring) on a plant, built once: the position
     constraint's bounds and the cost's coefficients updated in place per solve, the normal
@@ -122,12 +126,26 @@ class _Program:
             racket_frame, np.zeros(3), plant.world_frame(), -tol * np.ones(3), tol * np.ones(3))
         self.normal = None
         self.cost = self.prog.AddQuadraticErrorCost(owner.W, np.zeros(7), self.q)
+        self._memo: dict[bytes, tuple[np.ndarray, str]] = {}   # `solve`
 
     def solve(self, p, n, W, q_com, guess, lo=None, hi=None) -> tuple[np.ndarray, str]:
-        """(q, '' or why SNOPT failed). lo, hi: joint bounds for this solve (the IK's if None)."""
-        tol = self.owner.config.position_tolerance
+        """(q, '' or why SNOPT failed). lo, hi: joint bounds for this solve (the IK's if None).
+        The same inputs give the same answer (the iteration and SNOPT are deterministic, the
+        program the same): the last _MEMO answers are kept by their inputs' bytes (a serve's
+        searches ask about 8 % of their programs again: the audit, a search repeated)."""
         lo = self.owner.q_lo if lo is None else lo
         hi = self.owner.q_hi if hi is None else hi
+        key = b"".join(np.asarray(x, dtype=float).tobytes() for x in (p, n, W, q_com, guess, lo, hi))
+        known = self._memo.get(key)
+        if known is None:
+            known = self._solve(p, n, W, q_com, guess, lo, hi)
+            if len(self._memo) >= _MEMO:
+                del self._memo[next(iter(self._memo))]   # the oldest
+            self._memo[key] = known
+        return known[0].copy(), known[1]
+
+    def _solve(self, p, n, W, q_com, guess, lo, hi) -> tuple[np.ndarray, str]:
+        tol = self.owner.config.position_tolerance
         if self.owner.config.solver == "eq_2_7":
             q = self.owner.iterate(p, n, W, q_com, guess, lo, hi)
             if q is not None:

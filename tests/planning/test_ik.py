@@ -186,6 +186,27 @@ def test_the_thesis_iteration_leaves_a_far_start_to_snopt(ik):
     assert r.success, r.reason
 
 
+def test_a_program_solved_again_gives_its_answer_without_snopt(monkeypatch):
+    """The same inputs again (a repeated search) take the remembered answer: SNOPT runs once, and a
+    caller changing its q does not change what the next caller gets."""
+    ik = HittingIK(IKConfig(), scene=SceneConfig())
+    p, n = np.array([0.0, -0.15, -0.5]), _unit([0.0, -1.0, 0.15])
+    s = stroke_for(p)
+    solves = []
+    snopt = ik._solver.Solve
+    monkeypatch.setattr(ik, "_solver", type("Counted", (), {
+        "Solve": lambda self, *a: solves.append(1) or snopt(*a)})())
+    first = ik.solve(p, n, s.comfort, s.comfort + 0.5)   # a far start: SNOPT's
+    assert first.success and len(solves) == 1
+    q = first.q.copy()
+    first.q[:] = 0.0
+    again = ik.solve(p, n, s.comfort, s.comfort + 0.5)
+    assert len(solves) == 1
+    np.testing.assert_array_equal(again.q, q)
+    other = ik.solve(p + np.array([0.01, 0.0, 0.0]), n, s.comfort, s.comfort + 0.5)
+    assert other.success and len(solves) == 2 and not np.array_equal(other.q, q)
+
+
 def test_solve_from_tries_the_guesses_in_turn(ik):
     p, n = np.array([0.15, -0.15, -0.85]), _unit([0.0, -1.0, 0.2])
     s = stroke_for(p)
