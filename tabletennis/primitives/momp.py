@@ -237,8 +237,18 @@ class SampledMotion:
         return lerp(self.run.position), lerp(self.run.velocity), lerp(self.run.acceleration)
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        q, qd, qdd = self.sample(np.array([float(t)]))
-        return q[0], qd[0], qdd[0]
+        """`sample` at one time, on floats (the control loop's call: the same operations on the
+        same numbers, without the arrays of one sample)."""
+        run = self.run
+        ts = run.t
+        u = min(max(float(t) - self.t0, 0.0), float(ts[-1]))
+        k = min(max(int(np.searchsorted(ts, u)) - 1, 0), ts.shape[0] - 2)
+        t_a = float(ts[k])
+        f = (u - t_a) / (float(ts[k + 1]) - t_a)
+        g = 1.0 - f
+        return (g * run.position[k] + f * run.position[k + 1],
+                g * run.velocity[k] + f * run.velocity[k + 1],
+                g * run.acceleration[k] + f * run.acceleration[k + 1])
 
     def end(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return self.run.position[-1], self.run.velocity[-1], self.run.acceleration[-1]

@@ -110,3 +110,20 @@ def test_the_dmp_source_plays_the_mixture_combined_as_stacked(library):
         sim.AdvanceTo(0.4)
         outs.append(np.array(s.GetOutputPort("desired_state").Eval(ctx)))
     np.testing.assert_allclose(outs[1], outs[0], atol=1e-10)
+
+
+def test_a_sampled_motion_at_one_time_is_its_sample_there_bit_for_bit():
+    """SampledMotion.at (the control loop's scalar path) against sample() at that one time: the
+    same numbers inside the span, at its knots and ends, and held outside it."""
+    from tabletennis.primitives.integration import Rollout
+    rng = np.random.default_rng(2)
+    for _ in range(60):
+        n = int(rng.integers(2, 200))
+        t = np.cumsum(np.r_[0.0, rng.uniform(1e-3, 3e-3, n - 1)])
+        run = Rollout(t, np.linspace(1.0, 0.0, n), *(rng.normal(size=(n, 7)) for _ in range(3)))
+        motion = SampledMotion(float(rng.uniform(0.0, 5.0)), run)
+        times = np.r_[motion.t0 + rng.uniform(-0.1, t[-1] + 0.1, 30), motion.t0 + t, motion.t1]
+        for tt in times:
+            for one, many in zip(motion.at(tt), motion.sample(np.array([tt]))):
+                np.testing.assert_array_equal(one, many[0])
+    np.testing.assert_array_equal(motion.at(motion.t1 + 1.0)[0], run.position[-1])
