@@ -279,7 +279,7 @@ class _BoxTracker:
     def normal(self, surface: str, p, v) -> np.ndarray:
         return self.boxes.gap(surface, p)[1]
 
-    def after_impact(self, p) -> None:
+    def after_impact(self, p, surface: str | None = None) -> None:
         """A contact resolved at gap ~ 0 must not be found again while separating."""
         self.g = [max(self.boxes.gap_value(s, p), 0.0) for s in self.surfaces]
 
@@ -322,16 +322,25 @@ class PlaneSurfaces:
 
 
 class _PlaneTracker:
-    """One flight's contact search against PlaneSurfaces (stateless between steps)."""
+    """One flight's contact search against PlaneSurfaces (stateless between steps but for the last
+    impact, `after_impact`)."""
 
     def __init__(self, planes: PlaneSurfaces, surfaces: tuple[str, ...]):
         self.planes, self.surfaces = planes, surfaces
+        self._resolved: tuple[str, float, float, float] | None = None
 
     def first_contact(self, p0, v0, p1, v1, h: float, w=None) -> tuple[float, str] | None:
-        """Earliest (fraction, surface) in the step at which the ball meets a surface's plane."""
+        """Earliest (fraction, surface) in the step at which the ball meets a surface's plane; not
+        the surface of the last impact in a step that starts where it happened (`after_impact`)."""
         pl = self.planes
         best = None
+        last = self._resolved
+        if last is not None and not (float(p0[0]) == last[1] and float(p0[1]) == last[2]
+                                     and float(p0[2]) == last[3]):
+            last = None
         for surf in self.surfaces:
+            if last is not None and surf == last[0]:
+                continue
             if surf == "table":
                 s = plane_root(p0, v0, p1, v1, h, 2, pl.z_table, Direction.DOWN)
                 if s is not None and not pl.over_table(hermite(p0, v0, p1, v1, h, s)):
@@ -351,8 +360,13 @@ class _PlaneTracker:
     def advance(self) -> None:
         pass
 
-    def after_impact(self, p) -> None:
-        pass
+    def after_impact(self, p, surface: str | None = None) -> None:
+        """A contact resolved at the plane must not be found again while separating: located to
+        _ROOT_TOLERANCE, the impact point may lie a hair past the plane, and the step from it
+        back across (a net impact, an either-way plane) would be met again, and again, each time
+        slower (a ball at rest against the net's plane looped for ever)."""
+        self._resolved = (None if surface is None
+                          else (surface, float(p[0]), float(p[1]), float(p[2])))
 
     def free_flight(self) -> tuple:
         """The surfaces as free_flight.advance takes them (_BoxTracker.free_flight): no boxes;

@@ -271,7 +271,7 @@ class BallModel:
         v_after, w_after = surface_impact(v, w, n, self.impacts.for_surface(surface),
                                           self.impacts.law, self.ball)
         impacts.append(Impact(t, surface, p.copy(), n, v.copy(), v_after, w.copy(), w_after))
-        contacts.after_impact(p)
+        contacts.after_impact(p, surface)
         return surface in stop_on or (max_impacts is not None and len(impacts) >= max_impacts)
 
     # Convenience --------------------------------------------------------------------------------

@@ -82,3 +82,19 @@ def test_a_planar_estimate_just_inside_the_table_bounces_at_once():
     # The exact boxes treat the same state as a contact already resolved: it passes on.
     res = thesis_model().simulate(s, 0.05, surfaces=("table",), max_impacts=1)
     assert not res.impacts
+
+
+def test_a_slow_ball_against_the_nets_plane_is_met_once_not_for_ever():
+    """Geometry.PLANES: a ball creeping into the net's plane (either way) bounces once and leaves.
+    The impact point lies within the root tolerance of the plane, maybe a hair past it; the step
+    from there used to cross back and meet the net again, each time slower (seen as a loop of
+    ever-slower net impacts at one instant that never ended)."""
+    model = thesis_model(geometry=Geometry.PLANES)
+    for vy in (-1e-3, -0.05, 1e-3, 0.05):
+        side = 1.0 if vy < 0 else -1.0
+        s = BallState.make(0.0, [0.2, SCENE.y_net + side * 2e-4, SCENE.table_top_z + 0.1],
+                           [0.0, vy, 0.0])
+        res = model.simulate(s, 0.3, surfaces=("net",), max_impacts=20)
+        assert [i.surface for i in res.impacts] == ["net"], (vy, len(res.impacts))
+        assert res.final.t == pytest.approx(0.3)
+        assert np.sign(res.final.v[1]) == -np.sign(vy)      # it left the way it came
