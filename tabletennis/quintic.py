@@ -257,7 +257,7 @@ def min_peak_final_acceleration(duration: float, p_i, v_i, p_f, v_f, a_i=0.0) ->
 
     bound = peak(np.zeros(n))[0]
     lo, hi = -bound, bound.copy()
-    s = np.linspace(0.0, 1.0, _GRID)[:, None]
+    s = _GRID_S[:, None]
     cols = np.arange(n)
     while np.any(hi - lo > 1e-6 * bound):
         grid = lo + s * (hi - lo)                    # (_GRID, n)

@@ -196,16 +196,13 @@ class BoxSurfaces:
     def free_flight_boxes(self, surfaces: tuple[str, ...]
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(lo, hi, floor) of `surfaces` for free_flight.advance: the boxes' corners (m, 3) and
-        which are the floor (m,), in the order of `surfaces`; built once per surface tuple."""
-        cache = self.__dict__.setdefault("_free_flight", {})
-        if surfaces not in cache:
-            lo = np.zeros((len(surfaces), 3))
-            hi = np.zeros((len(surfaces), 3))
-            for j, s in enumerate(surfaces):
-                if s != "floor":
-                    lo[j], hi[j] = self._bounds[s]
-            cache[surfaces] = (lo, hi, np.array([s == "floor" for s in surfaces], dtype=bool))
-        return cache[surfaces]
+        which are the floor (m,), in the order of `surfaces` (BallModel keeps them per flight kind)."""
+        lo = np.zeros((len(surfaces), 3))
+        hi = np.zeros((len(surfaces), 3))
+        for j, s in enumerate(surfaces):
+            if s != "floor":
+                lo[j], hi[j] = self._bounds[s]
+        return lo, hi, np.array([s == "floor" for s in surfaces], dtype=bool)
 
 
 class _BoxTracker:
@@ -373,16 +370,13 @@ class _PlaneTracker:
         the table and the floor as planes crossed downwards, the net's plane either way (the
         sign tests of first_contact's plane_root calls)."""
         pl = self.planes
-        cache = pl.__dict__.setdefault("_free_flight", {})
-        if self.surfaces not in cache:
-            spec = {"table": (2, pl.z_table, Direction.DOWN), "net": (1, pl.y_net, Direction.EITHER),
-                    "floor": (2, pl.z_floor, Direction.DOWN)}
-            rows = [spec[s] for s in self.surfaces]
-            cache[self.surfaces] = (np.array([r[0] for r in rows], dtype=np.int64),
-                                    np.array([r[1] for r in rows], dtype=float),
-                                    np.array([int(r[2]) for r in rows], dtype=np.int64))
-        axes, values, dirs = cache[self.surfaces]
-        return _NO_BOXES, _NO_BOXES, _NO_FLOOR, 0.0, 0.0, axes, values, dirs
+        spec = {"table": (2, pl.z_table, Direction.DOWN), "net": (1, pl.y_net, Direction.EITHER),
+                "floor": (2, pl.z_floor, Direction.DOWN)}
+        rows = [spec[s] for s in self.surfaces]
+        return (_NO_BOXES, _NO_BOXES, _NO_FLOOR, 0.0, 0.0,
+                np.array([r[0] for r in rows], dtype=np.int64),
+                np.array([r[1] for r in rows], dtype=float),
+                np.array([int(r[2]) for r in rows], dtype=np.int64))
 
     def gaps(self) -> np.ndarray:
         return _NO_VALUES
