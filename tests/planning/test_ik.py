@@ -251,3 +251,27 @@ def test_the_hitting_posture_leaves_each_joint_room_to_gather_its_speed():
     assert r2.success
     assert ik._program.box.evaluator().lower_bound() == pytest.approx(ik.q_lo)
 
+
+
+def test_snopt_with_its_print_levels_at_zero_gives_the_same_answers_to_the_bit():
+    """The IK's SNOPT options only silence its iteration log: from cold starts, the answers and
+    the failures are those of SNOPT's defaults, bit for bit."""
+    from pydrake.solvers import SolverOptions
+
+    ik = HittingIK(IKConfig(solver="snopt"), scene=SceneConfig())
+    rng = np.random.default_rng(3)
+    q_com = stroke_for(np.array([0.0, -0.15, -0.5])).comfort
+    prog = ik._program
+    outcomes = []
+    for _ in range(40):
+        q = np.clip(q_com + rng.normal(scale=0.4, size=7), ik.q_lo, ik.q_hi)
+        p, n = ik.racket_pose(q)
+        p = p + rng.normal(scale=0.03, size=3)
+        quiet = prog._solve(p, n, ik.W, q_com, q_com, ik.q_lo, ik.q_hi)
+        options, ik._options = ik._options, SolverOptions()
+        loud = prog._solve(p, n, ik.W, q_com, q_com, ik.q_lo, ik.q_hi)
+        ik._options = options
+        np.testing.assert_array_equal(quiet[0].view(np.int64), loud[0].view(np.int64))
+        assert quiet[1] == loud[1]
+        outcomes.append(quiet[1] == "")
+    assert 10 <= sum(outcomes)   # mostly solved: the comparison is about real answers
