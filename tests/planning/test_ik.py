@@ -252,7 +252,6 @@ def test_the_hitting_posture_leaves_each_joint_room_to_gather_its_speed():
     assert ik._program.box.evaluator().lower_bound() == pytest.approx(ik.q_lo)
 
 
-
 def test_snopt_with_its_print_levels_at_zero_gives_the_same_answers_to_the_bit():
     """The IK's SNOPT options only silence its iteration log: from cold starts, the answers and
     the failures are those of SNOPT's defaults, bit for bit."""
