@@ -9,7 +9,9 @@ The episodes are the evaluation's own (evaluation/episode.py, noisy perception u
 otherwise). `wall_s_per_serve`: one worker, after its session is built; `serves_per_minute_2_workers`:
 a two-worker batch (evaluation/batch.py) from its start, the workers' start-up included;
 `loop_real_time_factor`: simulated seconds per wall second on one worker. Shares of one worker's wall
-time (cProfile over the same episodes; the profiler's own overhead is spread over the Python parts):
+time (cProfile over the same episodes; the profiler's own overhead is spread over the Python parts,
+so they read high: for 12 biomimetic serves a sampling profiler, py-spy, gave the stage machine
+50 % where cProfile gives 66 %; benchmarks/README.md):
 `share_world` (the plant's step and the event engine: Drake's AdvanceTo and tabletennis.world /
 tabletennis.ball), `share_perception`, `share_stage_machine` (the stage machine and the planner it
 calls; `share_adaptive_stage_machine` for the adaptive player's), `share_controller` (the inverse-dynamics controller, C++ inside the plant's step: its torque
