@@ -22,6 +22,8 @@ BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 #: The keys each benchmark's JSON line must hold (nested keys as "outer.inner").
 EXPECTED = {
+    "ab_serves": ("serves", "first", "cpu_s_per_serve_a", "cpu_s_per_serve_b", "cpu_ratio",
+                  "rows_differing", "differing"),
     "contact_coefficients": ("event", "compliant", "compliant_racket_holds_up_to"),
     "dmp_accuracy": ("benchmark", "quick", "seed", "table_3_2", "reproduction", "fig_3_4",
                      "fig_3_5", "runtime_s",
@@ -95,6 +97,11 @@ def test_quick_run_prints_its_json_line_last(name, tmp_path):
             assert math.isfinite(value), f"{name}: {key} = {value}"
     if "quick" in out:
         assert out["quick"] is True
+    if name == "ab_serves":
+        # --quick plays one version against itself: the same rows, serve by serve (the episodes
+        # are seeded), and both sessions' times counted (a ratio far from 1 would mean not).
+        assert out["rows_differing"] == 0 and out["differing"] == []
+        assert out["serves"] == 4 and 0.5 < out["cpu_ratio"] < 2.0
 
 
 def test_dmp_vs_movement_primitives_quick_run_says_whether_it_compared(tmp_path):
