@@ -13,8 +13,9 @@ each serve is played on both in alternating order (A then B for even positions, 
 ones), so that the drift falls on both alike; an even number of serves also balances the order
 (the second of a pair tends to run faster: 3 serves of one version against itself gave 0.92).
 --switch MODULE:NAME names a module-level flag that is False while A plays and True while B plays:
-how a compiled path is compared with the code it replaces (e.g. tabletennis.ball.model:_FREE_FLIGHT, tabletennis.quintic:_COMPILED). Rows are
-compared with their wall times left out: an exact change leaves every row as it was.
+how a compiled path is compared with the code it replaces (e.g.
+tabletennis.ball.model:_FREE_FLIGHT, tabletennis.quintic:_COMPILED). Rows are compared with their
+wall times left out: an exact change leaves every row as it was.
 
 Last line, JSON: `serves`, `first`, `cpu_s_per_serve_a`, `cpu_s_per_serve_b`, `cpu_ratio` (B over
 A), `rows_differing` and `differing` (their serve indices). --quick: 4 serves with A and B the
