@@ -1,4 +1,4 @@
-"""The ball filter's process and measurement models, with analytic Jacobians. Pure numpy.
+"""The ball filter's process and measurement models, with analytic Jacobians.
 
 Process model (thesis section 2.3.2): the spin-free flight of Eq. (2.1) in its symplectic Euler form,
 from `tabletennis.ball.flight.symplectic_euler_step`,
@@ -23,6 +23,13 @@ Jacobians (state x = [p, v], 6):
     differences), except on the measure-zero set where the bounce appears or disappears.
 
 Measurement model: the camera measures the position, z = H x, H = [I 0].
+
+The steps of a prediction that cannot bounce are taken compiled (numba, `_plain_steps`: the state
+and each step's M, with the same operations in the same order, so the same numbers); the Jacobian's
+products stay numpy's (OpenBLAS sums small products in an order of its own), and a step that might
+bounce is taken in Python. 237 -> 58 us a transition over 20000 random ones, every one the same to
+the bit; the filter was 7 % of a biomimetic serve (a sampling profiler), the flight model's Python
+steps about half of it.
 """
 
 from __future__ import annotations
@@ -32,6 +39,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from tabletennis.ball.events import PLANES_START_DEPTH, Direction, PlaneSurfaces, plane_root
 from tabletennis.ball.flight import acceleration, symplectic_euler_step
@@ -39,6 +47,9 @@ from tabletennis.ball.impact import table_bounce
 from tabletennis.ball.params import BallParams, ImpactLaw, SurfaceCoefficients
 from tabletennis.errors import EstimatorError
 from tabletennis.frames import UP_W, SceneConfig
+
+#: `transition` takes its steps that cannot bounce in `_plain_steps` (compiled); False: in Python.
+_COMPILED = True
 
 #: The measurement matrix: the camera sees the ball's position.
 H_POSITION = np.hstack([np.eye(3), np.zeros((3, 3))])
@@ -160,7 +171,21 @@ class FilterDynamics:
             bounced, t_b, p_b = True, 0.0, p.copy()
             if with_jacobian:
                 F[3:] = self.E @ F[3:]
-        for k in range(n):
+        k = 0
+        while k < n:
+            if _COMPILED:
+                m, P, V, Ms = _plain_steps(p, v, h, n - k, C, self.ball.gravity, self.z_contact,
+                                           not bounced, with_jacobian)
+                if m:
+                    if with_jacobian:
+                        for M in Ms[:m]:   # numpy's products, as below (the same numbers)
+                            G = M @ F[3:]
+                            F[:3] += h * G
+                            F[3:] = G
+                    p, v = P[m], V[m]
+                    k += m
+                    if k == n:
+                        break
             p1, v1 = symplectic_euler_step(p, v, h, self.ball)
             M = None
             if with_jacobian:
@@ -176,12 +201,14 @@ class FilterDynamics:
                 bounced, t_b, p_b = True, k * h + tau, p_c
                 if with_jacobian:
                     F = F_step @ F
+                k += 1
                 continue
             if with_jacobian:
                 G = M @ F[3:]
                 F[:3] += h * G
                 F[3:] = G
             p, v = p1, v1
+            k += 1
         return Transition(np.concatenate([p, v]), F if with_jacobian else None, bounced, t_b, p_b)
 
 
@@ -219,6 +246,45 @@ class FilterDynamics:
         """The velocity map to the other side of a bounce for a ball with vertical speed vz: E for
         one moving down (it bounces), E^-1 for one moving up (it had not bounced yet)."""
         return self.E if vz < 0.0 else self._E_inv
+
+
+@njit(cache=True)
+def _plain_steps(p, v, h, n, C, g, z_c, may_bounce, with_jacobian):
+    """`transition`'s steps up to the first that might bounce, compiled (numba, no fastmath: the
+    operations of symplectic_euler_step and of transition's M in their order, so the same numbers):
+    (m, P (n + 1, 3), V (n + 1, 3), Ms (n, 3, 3)), the states after each of the first m <= n steps
+    (P[0], V[0] the start) and each step's dv+/dv (with_jacobian). A step might bounce when
+    may_bounce and plane_root's DOWN sign test passes for the contact height (z - z_c > 0 at its
+    start, <= 0 at its end): it is left for `_bounce_step`, in Python. The flight is spin-free
+    (the filter's: Magnus off)."""
+    P = np.empty((n + 1, 3))
+    V = np.empty((n + 1, 3))
+    Ms = np.empty((n, 3, 3))
+    for i in range(3):
+        P[0, i], V[0, i] = p[i], v[i]
+    hC = h * C
+    for k in range(n):
+        vx, vy, vz = V[k, 0], V[k, 1], V[k, 2]
+        speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+        c = -C * speed
+        v1x, v1y, v1z = vx + (c * vx) * h, vy + (c * vy) * h, vz + (c * vz - g) * h
+        p1z = P[k, 2] + v1z * h
+        if may_bounce and P[k, 2] - z_c > 0.0 >= p1z - z_c:
+            return k, P, V, Ms
+        P[k + 1, 0], P[k + 1, 1], P[k + 1, 2] = P[k, 0] + v1x * h, P[k, 1] + v1y * h, p1z
+        V[k + 1, 0], V[k + 1, 1], V[k + 1, 2] = v1x, v1y, v1z
+        if with_jacobian:
+            u = (vx, vy, vz)
+            if speed > 1e-12:
+                a, b = 1.0 - hC * speed, hC / speed
+                for i in range(3):
+                    for j in range(3):
+                        Ms[k, i, j] = a * (1.0 if i == j else 0.0) - b * (u[i] * u[j])
+            else:
+                for i in range(3):
+                    for j in range(3):
+                        Ms[k, i, j] = 1.0 if i == j else 0.0
+    return n, P, V, Ms
 
 
 _I3 = np.eye(3)

@@ -112,3 +112,37 @@ def test_bad_input_is_named(dyn):
         dyn.transition(np.zeros(6), -1.0)
     with pytest.raises(EstimatorError, match="max_step"):
         FilterDynamics(BallParams(), ImpactConfig().table, SCENE, 0.0)
+
+
+def test_the_compiled_steps_give_the_python_steps_numbers_to_the_bit(dyn, monkeypatch):
+    """transition's steps that cannot bounce are taken compiled (`_plain_steps`): over random
+    states above, at and a little inside the table, at rest and moving, for one or several frames,
+    with and without the Jacobian, the state, the Jacobian and the bounce are those of the Python
+    steps, bit for bit."""
+    import tabletennis.perception.ekf_model as em
+
+    rng = np.random.default_rng(5)
+    cases = []
+    for i in range(600):
+        p = np.array([rng.uniform(-0.8, 0.8), rng.uniform(-1.5, 1.5),
+                      dyn.z_contact + rng.uniform(-0.002, 0.4)])
+        v = (np.zeros(3) if i % 50 == 0 else
+             np.array([rng.normal(0.0, 1.0), rng.uniform(-6.0, 6.0), rng.uniform(-4.0, 3.0)]))
+        cases.append((np.r_[p, v], float(rng.choice([1 / 60, 2 / 60, rng.uniform(0.0, 0.2)])),
+                      bool(i % 3)))
+
+    def run(compiled):
+        monkeypatch.setattr(em, "_COMPILED", compiled)
+        return [dyn.transition(x, dt, jac) for x, dt, jac in cases]
+
+    bounced = 0
+    for a, b in zip(run(False), run(True)):
+        np.testing.assert_array_equal(a.x.view(np.int64), b.x.view(np.int64))
+        assert (a.F is None) == (b.F is None)
+        if a.F is not None:
+            np.testing.assert_array_equal(a.F.view(np.int64), b.F.view(np.int64))
+        assert (a.bounced, a.t_bounce) == (b.bounced, b.t_bounce)
+        if a.p_bounce is not None:
+            np.testing.assert_array_equal(a.p_bounce, b.p_bounce)
+        bounced += a.bounced
+    assert bounced > 20   # the bounce steps, left to Python, are among them
