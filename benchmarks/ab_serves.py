@@ -31,6 +31,7 @@ import json
 import time
 from pathlib import Path
 
+from tabletennis.errors import ConfigError
 from tabletennis.evaluation.episode import PLAYERS, Session
 from tabletennis.scenario import Scenario, scenario_or_default
 
@@ -116,8 +117,11 @@ def main() -> None:
         except ValueError as e:
             parser.error(f"argument --switch: {e}")
     scenarios = []
-    for path in (args.scenario_a, args.scenario_b):
-        scenario = scenario_or_default(path)
+    for name, path in (("--scenario-a", args.scenario_a), ("--scenario-b", args.scenario_b)):
+        try:
+            scenario = scenario_or_default(path)
+        except ConfigError as e:
+            parser.error(f"argument {name}: {e}")
         if args.library is not None:
             scenario = dataclasses.replace(scenario, momp=dataclasses.replace(
                 scenario.momp, library=str(args.library.resolve())))
